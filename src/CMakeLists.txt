@@ -19,6 +19,7 @@ add_library(stardag_engine
   simulation.cpp
   trace_output.cpp
   gravity_solver.cpp
+  hydro_solver.cpp
   cli.cpp
   ics/generators.cpp
   ics/uniform.cpp

@@ -208,10 +208,6 @@ void run(const RunOptions& options) {
 
   const double begin = config.real("time.begin");
   const double end = config.real("time.end");
-  if (rank == 0 && config.boolean("hydro.enabled"))
-    fmt::print(stderr,
-               "stardag: warning: SPH is not wired into the step yet; gas particles move "
-               "under gravity only (or ballistically without it)\n");
 
   Simulation simulation(config, std::move(snapshot), threads);
   TaskTraceOutput traces(out_dir / "tasks", config.every("output.task_trace"));
@@ -233,8 +229,11 @@ void run(const RunOptions& options) {
     if (traced) traces.write(simulation, report.step);
     if (!first_written) {
       const Snapshot forces = simulation.snapshot_now();
+      // ... and the densities and smoothing lengths of the first density loop.
       for (Species s : kAllSpecies)
-        for (Field f : {Field::acceleration, Field::potential, Field::time_step}) {
+        for (Field f : {Field::acceleration, Field::potential, Field::time_step, Field::density,
+                        Field::smoothing_length}) {
+          if (!forces.particles[s].has(f)) continue;
           const auto from = forces.particles[s].real(f);
           std::copy(from.begin(), from.end(), first.particles[s].real(f).begin());
         }

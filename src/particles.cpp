@@ -52,6 +52,20 @@ constexpr FieldInfo kFieldTable[] = {
      kNone, "time bin: the step is 2^bin ticks of the integer timeline"},
     {Field::step_begin, "StepBegin", ValueType::integer, 1, kAllSpeciesMask, OutputRule::never,
      false, kNone, "integer time at which the current step began"},
+    {Field::entropy, "Entropy", ValueType::real, 1, kGas, OutputRule::never, false, kNone,
+     "entropic function A = P / rho^gamma at the middle of the step"},
+    {Field::entropy_rate, "RateOfChangeOfEntropy", ValueType::real, 1, kGas, OutputRule::never,
+     false, kNone, "dA/dt"},
+    {Field::hydro_acceleration, "HydroAcceleration", ValueType::real, 3, kGas, OutputRule::never,
+     false, kAcceleration, "SPH acceleration"},
+    {Field::grad_h_factor, "GradHFactor", ValueType::real, 1, kGas, OutputRule::never, false, kNone,
+     "grad-h correction factor f"},
+    {Field::velocity_divergence, "VelocityDivergence", ValueType::real, 1, kGas, OutputRule::never,
+     false, kNone, "div v"},
+    {Field::velocity_curl, "VelocityCurl", ValueType::real, 1, kGas, OutputRule::never, false,
+     kNone, "|curl v|"},
+    {Field::max_signal_velocity, "MaxSignalVelocity", ValueType::real, 1, kGas, OutputRule::never,
+     false, kVelocity, "largest pair signal velocity"},
 };
 static_assert(std::size(kFieldTable) == kNumFields, "one registry line per Field");
 

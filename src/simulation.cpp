@@ -9,6 +9,7 @@
 
 #include "stardag/error.hpp"
 #include "stardag/physics/gravity/timestep.hpp"
+#include "stardag/physics/hydro/eos.hpp"
 #include "stardag/physics/kinematics.hpp"
 #include "stardag/tasks/step_graph.hpp"
 
@@ -52,6 +53,23 @@ IntegerFrame make_frame(const Particles& particles, const std::array<double, 3>&
   return frame;
 }
 
+// What SPH cannot start from: the contract's error, naming the first offending particle.
+void check_gas(const ParticleStore& gas) {
+  const auto mass = gas.real(Field::masses);
+  const auto u = gas.real(Field::internal_energy);
+  const auto rho = gas.real(Field::density);
+  const auto ids = gas.ids();
+  for (std::size_t i = 0; i < gas.size(); ++i) {
+    if (!(mass[i] > 0.0))
+      fail("initial conditions: gas particle {} has mass {}; SPH needs positive masses", ids[i],
+           mass[i]);
+    if (u[i] < 0.0)
+      fail("initial conditions: gas particle {} has negative InternalEnergy {}", ids[i], u[i]);
+    if (rho[i] < 0.0)
+      fail("initial conditions: gas particle {} has negative Density {}", ids[i], rho[i]);
+  }
+}
+
 template <typename Fn>
 void for_each_in_cell(const Cell& cell, Particles& particles, Fn&& fn) {
   for (Species s : kAllSpecies) {
@@ -71,6 +89,10 @@ Simulation::Simulation(const Config& config, Snapshot initial, int threads)
       threads_(threads) {
   if (config.boolean("ics.periodic")) periodic_box_ = state_.header.box_size;
   if (config.boolean("gravity.enabled")) gravity_.emplace(config, periodic_box_);
+  if (config.boolean("hydro.enabled") && state_.particles[Species::gas].size() > 0) {
+    check_gas(state_.particles[Species::gas]);
+    hydro_.emplace(config, periodic_box_);
+  }
   if (timeline_.bin_for(max_step_) < 0)
     config.fail_value("time.max_step", "is shorter than one tick of the timeline");
   for (ParticleStore& store : state_.particles.stores) {
@@ -102,9 +124,11 @@ void Simulation::rebuild() {
     cell_next_tick_[c] = next;
   }
   if (gravity_) gravity_->reset(cells_, frame_);
+  if (hydro_) hydro_->reset(cells_, state_.particles[Species::gas].size());
   graph_ = std::make_unique<tasks::TaskGraph>(profiler_);
   tasks::StepGraphOptions options;
   options.gravity = gravity_.has_value();
+  options.hydro = hydro_.has_value();
   tasks::build_step_graph(*graph_, n, options,
                           [this](tasks::TaskKind kind, int cell) { return make_body(kind, cell); });
   steps_since_rebuild_ = 0;
@@ -133,6 +157,14 @@ tasks::TaskGraph::Body Simulation::make_body(tasks::TaskKind kind, int cell) {
       };
     case TaskKind::gravity:
       return [this, cell] { return gravity_cell(cell); };
+    case TaskKind::density:
+      return [this, cell] { return density_cell(cell); };
+    case TaskKind::ghost:
+      return [this, cell] { return ghost_cell(cell); };
+    case TaskKind::force:
+      return [this, cell] { return force_cell(cell); };
+    case TaskKind::limiter:
+      return [this, cell] { return limiter_cell(cell); };
     case TaskKind::kick2:
       return [this, cell] { return kick2_cell(cell); };
     case TaskKind::statistics:
@@ -160,12 +192,50 @@ double Simulation::step_middle_time(const ParticleStore& store, std::size_t i) c
 double Simulation::max_step_of(const ParticleStore& store, std::size_t i) const {
   double dt = max_step_;
   if (gravity_) {
-    const double* a = &store.real(Field::acceleration)[3 * i];
+    const std::array<double, 3> a = total_acceleration(store, i);
     dt = std::min(dt, physics::gravity::gravity_timestep(
                           gravity_->timestep_eta(), gravity_->softening(store.species()),
                           std::sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])));
   }
+  if (hydro_ && store.species() == Species::gas) dt = std::min(dt, hydro_->courant_step(store, i));
   return dt;
+}
+
+std::array<double, 3> Simulation::total_acceleration(const ParticleStore& store,
+                                                     std::size_t i) const {
+  const double* g = &store.real(Field::acceleration)[3 * i];
+  if (!hydro_ || store.species() != Species::gas) return {g[0], g[1], g[2]};
+  const double* h = &store.real(Field::hydro_acceleration)[3 * i];
+  return {g[0] + h[0], g[1] + h[1], g[2] + h[2]};
+}
+
+void Simulation::kick_particle(ParticleStore& store, std::size_t i, double dt) const {
+  const std::array<double, 3> a = total_acceleration(store, i);
+  physics::kick(&store.real(Field::velocities)[3 * i], a.data(), dt);
+  if (!hydro_ || store.species() != Species::gas) return;
+  // Entropy is kicked like the velocity (Gadget-2), but never by more than halving it in one
+  // half step: a large viscous cooling rate from a noisy force must not make it negative.
+  double& entropy = store.real(Field::entropy)[i];
+  const double change = store.real(Field::entropy_rate)[i] * dt;
+  entropy = change > -0.5 * entropy ? entropy + change : 0.5 * entropy;
+}
+
+std::uint64_t Simulation::density_cell(int c) {
+  ParticleStore& gas = state_.particles[Species::gas];
+  return hydro_->density_cell(c, gas, [&](std::size_t i) { return active(gas, i); });
+}
+
+std::uint64_t Simulation::ghost_cell(int c) {
+  return hydro_->ghost_cell(c, state_.particles[Species::gas], steps_ == 0);
+}
+
+std::uint64_t Simulation::force_cell(int c) {
+  ParticleStore& gas = state_.particles[Species::gas];
+  return hydro_->force_cell(c, gas, [&](std::size_t i) { return active(gas, i); });
+}
+
+std::uint64_t Simulation::limiter_cell(int c) {
+  return hydro_->limiter_cell(c, state_.particles[Species::gas]);
 }
 
 std::uint64_t Simulation::gravity_cell(int c) {
@@ -178,7 +248,15 @@ std::uint64_t Simulation::gravity_cell(int c) {
 std::uint64_t Simulation::drift_cell(int c) {
   const Cell& cell = cells_.cells[cells_.top_level[c]];
   const double dt = timeline_.time(now_) - timeline_.time(drifted_to_);
-  if (dt == 0.0) return 0;
+  std::uint64_t work = 0;
+  if (hydro_) {
+    // Predictions and the gas box are needed every step, the first (dt = 0) included.
+    const double t = timeline_.time(now_);
+    ParticleStore& gas = state_.particles[Species::gas];
+    hydro_->predict_cell(c, gas, dt, [&](std::size_t i) { return t - step_middle_time(gas, i); });
+    work = cell.count(Species::gas);
+  }
+  if (dt == 0.0) return work;
   double fastest = 0.0;
   for (Species s : kAllSpecies) {
     const int k = static_cast<int>(s);
@@ -202,9 +280,7 @@ std::uint64_t Simulation::kick2_cell(int c) {
   for_each_in_cell(cells_.cells[cells_.top_level[c]], state_.particles,
                    [&](ParticleStore& store, std::size_t i) {
                      if (!active(store, i)) return;
-                     physics::kick(&store.real(Field::velocities)[3 * i],
-                                   &store.real(Field::acceleration)[3 * i],
-                                   t - step_middle_time(store, i));
+                     kick_particle(store, i, t - step_middle_time(store, i));
                      ++n;
                    });
   cell_active_[c] = n;
@@ -219,7 +295,7 @@ std::uint64_t Simulation::statistics_cell(int c) {
                    [&](ParticleStore& store, std::size_t i) {
                      const double m = store.real(Field::masses)[i];
                      const double* v = &store.real(Field::velocities)[3 * i];
-                     const double* a = &store.real(Field::acceleration)[3 * i];
+                     const std::array<double, 3> a = total_acceleration(store, i);
                      const double lag = active(store, i) ? 0.0 : t - step_middle_time(store, i);
                      double v2 = 0.0;
                      for (int k = 0; k < 3; ++k) {
@@ -230,6 +306,14 @@ std::uint64_t Simulation::statistics_cell(int c) {
                      totals.e_kin += 0.5 * m * v2;
                      totals.mass += m;
                      if (gravity_) totals.e_pot += 0.5 * m * store.real(Field::potential)[i];
+                     if (hydro_ && store.species() == Species::gas) {
+                       // u of the entropy predicted to now (Gadget-2 writes the same).
+                       const double entropy =
+                           store.real(Field::entropy)[i] + store.real(Field::entropy_rate)[i] * lag;
+                       store.real(Field::internal_energy)[i] =
+                           physics::hydro::internal_energy_from_entropy(
+                               entropy, store.real(Field::density)[i], hydro_->gamma());
+                     }
                      if (store.has(Field::internal_energy))
                        totals.e_therm += m * store.real(Field::internal_energy)[i];
                    });
@@ -262,18 +346,51 @@ std::uint64_t Simulation::time_step_cell(int c) {
 }
 
 std::uint64_t Simulation::kick1_cell(int c) {
+  const Cell& cell = cells_.cells[cells_.top_level[c]];
+  if (hydro_) apply_wake_ups(c);
   if (cell_active_[c] == 0) return 0;
   const double t = timeline_.time(now_);
   std::uint64_t n = 0;
-  for_each_in_cell(cells_.cells[cells_.top_level[c]], state_.particles,
-                   [&](ParticleStore& store, std::size_t i) {
-                     if (store.integer(Field::step_begin)[i] != now_) return;
-                     physics::kick(&store.real(Field::velocities)[3 * i],
-                                   &store.real(Field::acceleration)[3 * i],
-                                   step_middle_time(store, i) - t);
-                     ++n;
-                   });
+  for_each_in_cell(cell, state_.particles, [&](ParticleStore& store, std::size_t i) {
+    if (store.integer(Field::step_begin)[i] != now_) return;
+    kick_particle(store, i, step_middle_time(store, i) - t);
+    ++n;
+  });
   return n;
+}
+
+void Simulation::apply_wake_ups(int c) {
+  const Cell& cell = cells_.cells[cells_.top_level[c]];
+  const int g = static_cast<int>(Species::gas);
+  ParticleStore& gas = state_.particles[Species::gas];
+  auto bins = gas.integer(Field::time_bin);
+  auto begins = gas.integer(Field::step_begin);
+  bool changed = false;
+  for (std::size_t i = cell.begin[g]; i < cell.end[g]; ++i) {
+    const int bin = hydro_->wake_bin(i);
+    if (bin < 0) continue;
+    changed = true;
+    if (begins[i] == now_) {  // active: its new step just becomes shorter
+      bins[i] = bin;
+      continue;
+    }
+    // A sleeping particle: its step is cut to end at the next tick of the shorter bin, and its
+    // opening kick corrected to the middle of that step (as SWIFT's limiter does), with the
+    // acceleration and entropy rate of its last force computation.
+    const double old_middle = step_middle_time(gas, i);
+    const Tick length = Timeline::step_ticks(bin);
+    const Tick end = (now_ / length + 1) * length;
+    bins[i] = bin;
+    begins[i] = end - length;
+    kick_particle(gas, i, step_middle_time(gas, i) - old_middle);
+  }
+  if (!changed) return;
+  Tick next = kTimelineTicks;
+  for_each_in_cell(cell, state_.particles, [&](ParticleStore& store, std::size_t i) {
+    next = std::min(
+        next, store.integer(Field::step_begin)[i] + step_length(store.integer(Field::time_bin)[i]));
+  });
+  cell_next_tick_[c] = next;
 }
 
 Tick Simulation::next_tick() const {
@@ -331,6 +448,12 @@ Snapshot Simulation::snapshot_now() const {
   Snapshot out = state_;
   out.header.time = timeline_.time(now_);
   const double t = timeline_.time(now_);
+  if (hydro_) {  // Acceleration is the total: gravity plus SPH
+    ParticleStore& gas = out.particles[Species::gas];
+    auto acc = gas.real(Field::acceleration);
+    const auto sph = gas.real(Field::hydro_acceleration);
+    for (std::size_t k = 0; k < acc.size(); ++k) acc[k] += sph[k];
+  }
   for (ParticleStore& store : out.particles.stores) {
     auto vel = store.real(Field::velocities);
     const auto acc = store.real(Field::acceleration);

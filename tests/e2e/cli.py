@@ -14,7 +14,7 @@ from harness import SOURCE, check, cleanup, run, workdir, write
 
 SMALL = {  # parameters that keep each problem to a few thousand particles
     "uniform": ["n=8"],
-    "sod": ["n=32", "transverse_layers=4"],
+    "sod": ["n=32", "transverse_layers=6"],
     "sedov": ["n=12", "injection_particles=7"],
     "evrard": ["n=10"],
     "gresho": ["n=16"],

@@ -166,7 +166,8 @@ void expect_same_fields(const Snapshot& expected, const Snapshot& actual,
 
 std::vector<Field> every_field() {
   std::vector<Field> fields;
-  for (const FieldInfo& info : all_fields()) fields.push_back(info.field);
+  for (const FieldInfo& info : all_fields())
+    if (info.output != OutputRule::never) fields.push_back(info.field);  // never written
   return fields;
 }
 

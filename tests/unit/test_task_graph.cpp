@@ -82,6 +82,33 @@ TEST(StepGraph, HasEveryDependencyTheKindsDeclareAndNoCycle) {
   EXPECT_TRUE(missing.empty()) << missing.size() << " missing, e.g. " << missing.front();
 }
 
+TEST(StepGraph, WithSphEveryDependencyHoldsAndNoCycle) {
+  for (const bool gravity : {false, true}) {
+    Profiler profiler;
+    TaskGraph g(profiler);
+    build_step_graph(g, 6, {.gravity = gravity, .hydro = true},
+                     [](TaskKind, int) { return TaskGraph::Body([] { return 0ull; }); });
+    // Per cell: 5 of the step, 4 of SPH (+2 of gravity); 4 hubs (+ the top tree).
+    EXPECT_EQ(g.size(), gravity ? 6u * 11u + 5u : 6u * 9u + 4u);
+    const auto missing = missing_dependencies(g);
+    EXPECT_TRUE(missing.empty()) << missing.size() << " missing, e.g. " << missing.front();
+  }
+}
+
+TEST(StepGraph, TheCheckerFindsAMissingEdgeBetweenSphCells) {
+  // Force reads every cell's densities: without the ghosted hub, ghost(1) -> force(0) is
+  // unordered.
+  Profiler profiler;
+  TaskGraph g(profiler);
+  const int ghost0 = g.add(TaskKind::ghost, 0, nullptr);
+  const int ghost1 = g.add(TaskKind::ghost, 1, nullptr);
+  const int force0 = g.add(TaskKind::force, 0, nullptr);
+  g.depend(ghost0, force0);
+  (void)ghost1;
+  const auto missing = missing_dependencies(g);
+  EXPECT_EQ(missing, (std::vector<std::string>{"ghost(1) -> force(0)"}));
+}
+
 TEST(StepGraph, TheCheckerFindsAMissingEdge) {
   Profiler profiler;
   TaskGraph g(profiler);

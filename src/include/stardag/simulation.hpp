@@ -9,6 +9,7 @@
 #include "stardag/config.hpp"
 #include "stardag/diagnostics.hpp"
 #include "stardag/gravity_solver.hpp"
+#include "stardag/hydro_solver.hpp"
 #include "stardag/snapshot.hpp"
 #include "stardag/tasks/task_graph.hpp"
 #include "stardag/timeline.hpp"
@@ -47,6 +48,7 @@ class Simulation {
   const Snapshot& state() const { return state_; }
   const tasks::TaskGraph& graph() const { return *graph_; }
   const CellTree& cells() const { return cells_; }
+  const HydroSolver* hydro() const { return hydro_ ? &*hydro_ : nullptr; }
   long long steps() const { return steps_; }
 
  private:
@@ -57,14 +59,23 @@ class Simulation {
   // Work of one cell, run by its tasks.
   std::uint64_t drift_cell(int cell);
   std::uint64_t gravity_cell(int cell);
+  std::uint64_t density_cell(int cell);
+  std::uint64_t ghost_cell(int cell);
+  std::uint64_t force_cell(int cell);
+  std::uint64_t limiter_cell(int cell);
   std::uint64_t kick2_cell(int cell);
   std::uint64_t statistics_cell(int cell);
   std::uint64_t time_step_cell(int cell);
   std::uint64_t kick1_cell(int cell);
+  void apply_wake_ups(int cell);
 
   bool active(const ParticleStore& store, std::size_t i) const;
   double step_middle_time(const ParticleStore& store, std::size_t i) const;
   double max_step_of(const ParticleStore& store, std::size_t i) const;
+  // Gravity plus, for gas under SPH, the hydrodynamical acceleration.
+  std::array<double, 3> total_acceleration(const ParticleStore& store, std::size_t i) const;
+  // Kicks velocity (and, for gas under SPH, entropy) of particle i over dt.
+  void kick_particle(ParticleStore& store, std::size_t i, double dt) const;
 
   Snapshot state_;
   Timeline timeline_;
@@ -74,6 +85,7 @@ class Simulation {
   std::array<double, 3> periodic_box_{};  // zero for open boundaries
 
   std::optional<GravitySolver> gravity_;
+  std::optional<HydroSolver> hydro_;
   IntegerFrame frame_;
   CellTree cells_;
   int threads_;

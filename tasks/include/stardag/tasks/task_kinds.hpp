@@ -11,15 +11,22 @@ namespace stardag::tasks {
 
 enum class TaskKind : int {
   sort,          // rebuild: Peano-Hilbert keys and sort (a graph of its own, run at rebuilds)
-  drift,         // positions of a cell to the current time
+  drift,         // positions of a cell to the current time, gas predictions
   drifted,       // hub: every cell has drifted
+  density,       // SPH density loop of the cell's active gas at the predicted h
+  ghost,         // smoothing-length iteration of what density left unconverged; force inputs
+  ghosted,       // hub: every cell's densities are final
+  force,         // SPH accelerations and entropy rates of the cell's active gas
   gravity_tree,  // the gravity trees of a cell's particles, with multipoles
   gravity_top,   // the top tree above the cells' trees (joins them: a hub with work)
   gravity,       // tree walk (or direct sum) for the cell's active particles
   kick2,         // closing half kick of the cell's active particles
   statistics,    // the cell's energies, momentum and mass at the synchronised time
   time_step,     // new individual time steps of the cell's active particles
-  kick1,         // opening half kick of the cell's active particles
+  time_stepped,  // hub: every cell has its new time steps
+  limiter,       // time-bin limiter: which gas must take shorter steps than its neighbours'
+  limited,       // hub: every limiter has read the bins
+  kick1,         // opening half kick of the cell's active particles; limiter wake-ups
   count_
 };
 inline constexpr int kNumTaskKinds = static_cast<int>(TaskKind::count_);
@@ -34,6 +41,16 @@ enum DataItem : std::uint32_t {
   kCellTrees = 1u << 5,  // a cell's gravity trees
   kTopTree = 1u << 6,    // the gravity top tree
   kPotentials = 1u << 7,
+  kPredictedVelocities = 1u << 8,  // gas velocities predicted to the current time
+  kDensities = 1u << 9,            // rho, h, grad-h factor, div v, curl v (predicted when inactive)
+  kCellBoxes = 1u << 10,           // the box around a cell's gas at its drifted positions
+  kCellReach = 1u << 11,           // the largest smoothing length of a cell's gas
+  kForceInputs = 1u << 12,         // pressure terms, sound speeds, Balsara factors
+  kHydroForces = 1u << 13,         // SPH accelerations, dA/dt, signal velocities
+  kEntropies = 1u << 14,           // entropies A
+  kWakeUps = 1u << 15,             // the bins the limiter imposes on a cell's gas
+  kInternalEnergy = 1u << 16,
+  kPredictedEntropies = 1u << 17,  // gas entropies predicted to the current time
 };
 
 struct TaskKindInfo {

@@ -1,0 +1,46 @@
+#include "stardag/physics/hydro/limiter.hpp"
+
+#include <algorithm>
+
+#include "pair_loop.hpp"
+#include "stardag/physics/hydro/timestep.hpp"
+
+namespace stardag::physics::hydro {
+namespace {
+
+template <bool kPeriodic>
+STARDAG_HYDRO_INLINE int min_bin_impl(const LimiterParticles& p, std::size_t i,
+                                      std::span<const CandidateCell> candidates,
+                                      const MinimumImage& image) {
+  const double* x = p.positions.data();
+  const double* h = p.smoothing_lengths.data();
+  const std::int64_t* bins = p.time_bins.data();
+  const double target[3] = {x[3 * i], x[3 * i + 1], x[3 * i + 2]};
+  const double hi = h[i], hi2 = hi * hi;
+  const detail::Separation<kPeriodic> sep(x, target, image);
+  std::int64_t lowest = kNoNeighbourBin;
+  detail::for_each_batch(
+      sep, candidates,
+      [hi](const CandidateCell& cell) STARDAG_HYDRO_LAMBDA {
+        const double reach = std::max(hi, cell.h_max);
+        return reach * reach;
+      },
+      [h, hi2](std::size_t j, double r2)
+          STARDAG_HYDRO_LAMBDA { return (r2 < std::max(hi2, h[j] * h[j])) & (r2 > 0.0); },
+      [&](const std::size_t* js, const double*, std::size_t n) STARDAG_HYDRO_LAMBDA {
+        for (std::size_t t = 0; t < n; ++t) lowest = std::min(lowest, bins[js[t]]);
+      });
+  return static_cast<int>(lowest);
+}
+
+}  // namespace
+
+STARDAG_HYDRO_CLONES
+int min_neighbour_bin(const LimiterParticles& particles, std::size_t i,
+                      std::span<const CandidateCell> candidates, const std::array<double, 3>& box) {
+  const MinimumImage image(box);
+  return image.periodic ? min_bin_impl<true>(particles, i, candidates, image)
+                        : min_bin_impl<false>(particles, i, candidates, image);
+}
+
+}  // namespace stardag::physics::hydro

@@ -1,0 +1,227 @@
+#pragma once
+// SPH of the step's graph (Springel & Hernquist 2002; Springel 2005): per top-level cell, the
+// gas predictions of the drift, a density task (one density loop of the active gas at the
+// predicted h), a ghost task (the smoothing-length iteration of what density left
+// unconverged, then the force inputs of all the cell's gas), a force task (equation of motion
+// and entropy rates of the active gas) and a limiter task (the time-bin limiter). Each task
+// writes only its own cell's particles; neighbours are found among the cells whose gas boxes
+// come within reach, so results are the same for any number of threads.
+#include <algorithm>
+#include <array>
+#include <cmath>
+#include <cstdint>
+#include <limits>
+#include <vector>
+
+#include "stardag/cells.hpp"
+#include "stardag/config.hpp"
+#include "stardag/error.hpp"
+#include "stardag/physics/hydro/density.hpp"
+#include "stardag/physics/hydro/force.hpp"
+#include "stardag/physics/hydro/neighbours.hpp"
+#include "stardag/physics/hydro/smoothing_length.hpp"
+
+namespace stardag {
+
+// Neighbour work of one cell in the last step, written by its own tasks.
+struct HydroCellWork {
+  std::uint64_t density_evaluations = 0;  // density loops of single particles
+  std::uint64_t density_pairs = 0;        // neighbours summed over in the accepted loops
+  std::uint64_t force_pairs = 0;
+  std::uint64_t iterations_in_ghost = 0;  // density loops the ghost needed
+};
+
+class HydroSolver {
+ public:
+  // Reads hydro.*; `periodic_box` is zero for open boundaries.
+  HydroSolver(const Config& config, const std::array<double, 3>& periodic_box);
+
+  double gamma() const { return gamma_; }
+  // The Courant step of an active gas particle after its force computation.
+  double courant_step(const ParticleStore& gas, std::size_t i) const;
+
+  // After a rebuild: storage for the new cells and gas order.
+  void reset(const CellTree& cells, std::size_t gas_count);
+
+  // Task bodies; `active(i)` says whether gas particle i's step ends now, `lag(i)` is the
+  // time from the middle of its step to now (what velocities and entropies are predicted
+  // over).
+  template <typename Lag>
+  void predict_cell(int cell, ParticleStore& gas, double drift_dt, Lag&& lag);
+  template <typename Active>
+  std::uint64_t density_cell(int cell, ParticleStore& gas, Active&& active);
+  // `initial`: the ICs' internal energies become entropies (the first step).
+  std::uint64_t ghost_cell(int cell, ParticleStore& gas, bool initial);
+  template <typename Active>
+  std::uint64_t force_cell(int cell, ParticleStore& gas, Active&& active);
+  // Computes, for the cell's gas, the bin the limiter imposes (see wake_bin).
+  std::uint64_t limiter_cell(int cell, const ParticleStore& gas);
+  // The bin the limiter imposes on gas particle i this step, or -1 for none.
+  int wake_bin(std::size_t i) const { return wake_bins_[i]; }
+
+  const HydroCellWork& work(int cell) const { return work_[cell]; }
+
+ private:
+  struct Pending {  // a particle whose h the density task did not settle
+    std::size_t index;
+    physics::hydro::SmoothingLengthState state;
+  };
+  struct CellState {
+    bool has_gas = false;
+    std::array<double, 3> centre{};  // box around the gas at its drifted positions
+    std::array<double, 3> half_width{};
+    double h_max = 0.0;            // largest h of the cell's gas (after ghost)
+    std::uint64_t active_gas = 0;  // active gas this step (from density)
+    std::vector<Pending> pending;  // density -> ghost
+  };
+
+  physics::hydro::IndexRange gas_range(int cell) const;
+  // Cells with gas whose box comes within max(radius, their h_max if `with_reach`) of the
+  // box of `cell`, as candidates of the SPH loops (and their cell numbers in `cells`).
+  void gather(int cell, double radius, bool with_reach,
+              std::vector<physics::hydro::CandidateCell>& out,
+              std::vector<int>* cells = nullptr) const;
+  physics::hydro::DensityParticles density_particles(const ParticleStore& gas) const;
+  void store_density(ParticleStore& gas, std::size_t i, double h,
+                     const physics::hydro::DensitySums& sums) const;
+  [[noreturn]] void fail_unconverged(const ParticleStore& gas, std::size_t i,
+                                     const physics::hydro::SmoothingLengthState& state,
+                                     const physics::hydro::DensitySums& sums) const;
+
+  double gamma_;
+  double courant_;
+  physics::hydro::SmoothingLengthParams smoothing_;
+  physics::hydro::ForceParams force_params_;
+  std::array<double, 3> box_;
+  double max_h_;  // half the shortest periodic side (one image per neighbour)
+
+  const CellTree* cells_ = nullptr;
+  std::vector<CellState> cell_state_;
+  std::vector<HydroCellWork> work_;
+  // Per gas particle, recomputed every step.
+  std::vector<double> predicted_velocities_;  // interleaved xyz
+  std::vector<double> predicted_entropies_;
+  std::vector<double> pressure_terms_, sound_speeds_, balsara_;
+  std::vector<int> wake_bins_;
+};
+
+template <typename Lag>
+void HydroSolver::predict_cell(int cell, ParticleStore& gas, double drift_dt, Lag&& lag) {
+  const physics::hydro::IndexRange range = gas_range(cell);
+  CellState& state = cell_state_[cell];
+  state.has_gas = range.size() > 0;
+  if (!state.has_gas) return;
+  const auto pos = gas.real(Field::coordinates);
+  const auto vel = gas.real(Field::velocities);
+  const auto grav = gas.real(Field::acceleration);
+  const auto hydro = gas.real(Field::hydro_acceleration);
+  const auto entropy = gas.real(Field::entropy);
+  const auto entropy_rate = gas.real(Field::entropy_rate);
+  const auto div_v = gas.real(Field::velocity_divergence);
+  auto rho = gas.real(Field::density);
+  auto h = gas.real(Field::smoothing_length);
+  std::array<double, 3> lo, hi;
+  lo.fill(std::numeric_limits<double>::max());
+  hi.fill(-std::numeric_limits<double>::max());
+  for (std::size_t i = range.begin; i < range.end; ++i) {
+    const double dt = lag(i);
+    for (int k = 0; k < 3; ++k) {
+      predicted_velocities_[3 * i + k] = vel[3 * i + k] + (grav[3 * i + k] + hydro[3 * i + k]) * dt;
+      lo[k] = std::min(lo[k], pos[3 * i + k]);
+      hi[k] = std::max(hi[k], pos[3 * i + k]);
+    }
+    predicted_entropies_[i] = entropy[i] + entropy_rate[i] * dt;
+    if (drift_dt != 0.0) {  // Gadget-2's prediction, exact to first order in div v dt
+      rho[i] = physics::hydro::predict_density(rho[i], div_v[i], drift_dt);
+      h[i] = physics::hydro::predict_smoothing_length(h[i], div_v[i], drift_dt);
+    }
+  }
+  for (int k = 0; k < 3; ++k) {
+    state.centre[k] = 0.5 * (lo[k] + hi[k]);
+    state.half_width[k] = 0.5 * (hi[k] - lo[k]);
+  }
+}
+
+template <typename Active>
+std::uint64_t HydroSolver::density_cell(int cell, ParticleStore& gas, Active&& active) {
+  CellState& state = cell_state_[cell];
+  state.pending.clear();
+  state.active_gas = 0;
+  work_[cell] = HydroCellWork{};
+  const physics::hydro::IndexRange range = gas_range(cell);
+  const auto h = gas.real(Field::smoothing_length);
+  const auto mass = gas.real(Field::masses);
+  double radius = 0.0;
+  for (std::size_t i = range.begin; i < range.end; ++i)
+    if (active(i)) {
+      ++state.active_gas;
+      radius = std::max(radius, h[i]);
+    }
+  if (state.active_gas == 0) return 0;
+  std::vector<physics::hydro::CandidateCell> candidates;
+  gather(cell, radius, false, candidates);
+  const physics::hydro::DensityParticles particles = density_particles(gas);
+  for (std::size_t i = range.begin; i < range.end; ++i) {
+    if (!active(i)) continue;
+    physics::hydro::SmoothingLengthState iteration(h[i]);
+    if (!(iteration.h > 0.0) || !std::isfinite(iteration.h))
+      fail("gas particle {}: smoothing length {} is not a positive number", gas.ids()[i],
+           iteration.h);
+    const physics::hydro::DensitySums sums =
+        physics::hydro::density_sums(particles, i, iteration.h, candidates, box_);
+    ++work_[cell].density_evaluations;
+    const double h_tried = iteration.h;
+    if (physics::hydro::update_smoothing_length(iteration, sums, mass[i] * smoothing_.neighbours,
+                                                smoothing_.tolerance)
+            .converged) {
+      store_density(gas, i, h_tried, sums);
+      work_[cell].density_pairs += static_cast<std::uint64_t>(sums.neighbours);
+    } else {
+      state.pending.push_back({i, iteration});
+    }
+  }
+  return state.active_gas;
+}
+
+template <typename Active>
+std::uint64_t HydroSolver::force_cell(int cell, ParticleStore& gas, Active&& active) {
+  const CellState& state = cell_state_[cell];
+  if (state.active_gas == 0) return 0;
+  const physics::hydro::IndexRange range = gas_range(cell);
+  const auto h = gas.real(Field::smoothing_length);
+  std::vector<std::size_t> targets;
+  double radius = 0.0;
+  for (std::size_t i = range.begin; i < range.end; ++i)
+    if (active(i)) {
+      targets.push_back(i);
+      radius = std::max(radius, h[i]);
+    }
+  std::vector<physics::hydro::CandidateCell> candidates;
+  gather(cell, radius, true, candidates);
+  const physics::hydro::ForceParticles particles{gas.real(Field::coordinates),
+                                                 predicted_velocities_,
+                                                 gas.real(Field::masses),
+                                                 h,
+                                                 gas.real(Field::density),
+                                                 pressure_terms_,
+                                                 sound_speeds_,
+                                                 balsara_,
+                                                 {}};
+  const physics::hydro::ForceResults out{gas.real(Field::hydro_acceleration),
+                                         gas.real(Field::entropy_rate),
+                                         gas.real(Field::max_signal_velocity),
+                                         {}};
+  std::uint64_t pairs = 0;
+  for (const std::size_t i : targets) {
+    const physics::hydro::HydroForce f =
+        physics::hydro::hydro_force(particles, i, candidates, box_, force_params_);
+    for (int k = 0; k < 3; ++k) out.accelerations[3 * i + k] = f.acceleration[k];
+    out.entropy_rates[i] = f.entropy_rate;
+    out.max_signal_velocities[i] = f.max_signal_velocity;
+    pairs += static_cast<std::uint64_t>(f.neighbours);
+  }
+  work_[cell].force_pairs = pairs;
+  return targets.size();
+}
+
+}  // namespace stardag
