@@ -147,6 +147,27 @@ std::string format_duration(double seconds) {
   return fmt::format("{:.1f} h", seconds / 3600);
 }
 
+// The figures a scaling or performance experiment wants from a run, on rank 0.
+void print_run_summary(const Simulation& simulation, int threads, double seconds) {
+  int rank = 0, ranks = 1;
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank);
+  MPI_Comm_size(MPI_COMM_WORLD, &ranks);
+  const HydroCellWork& local = simulation.hydro_work();
+  unsigned long long mine[3] = {local.density_evaluations, local.density_pairs, local.force_pairs};
+  unsigned long long all[3];
+  MPI_Reduce(mine, all, 3, MPI_UNSIGNED_LONG_LONG, MPI_SUM, 0, MPI_COMM_WORLD);
+  if (rank != 0) return;
+  const double cores = static_cast<double>(threads) * ranks;
+  const double updates = static_cast<double>(simulation.updates());
+  fmt::print("run: {} steps, {:.4g} s wall, {:.4g} particle updates ({:.4g} per second per core)\n",
+             simulation.steps(), seconds, updates, updates / seconds / cores);
+  if (simulation.hydro() != nullptr)
+    fmt::print(
+        "sph: {} density loops, {:.4g} density and {:.4g} force neighbour pairs "
+        "({:.4g} pairs per second per core)\n",
+        all[0], static_cast<double>(all[1]), static_cast<double>(all[2]),
+        static_cast<double>(all[1] + all[2]) / seconds / cores);
+}
 }  // namespace
 
 Snapshot load_initial_conditions(Config& config) {
@@ -264,6 +285,9 @@ void run(const RunOptions& options) {
     }
     if (simulation.finished()) break;
   }
+  print_run_summary(
+      simulation, threads,
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - run_start).count());
 }
 
 }  // namespace stardag

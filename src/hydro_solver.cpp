@@ -44,6 +44,29 @@ hydro::IndexRange HydroSolver::gas_range(int cell) const {
   return {c.begin[g], c.end[g]};
 }
 
+namespace {
+
+// Squared gap between two boxes (zero if they overlap), with the minimum image if periodic:
+// the smallest distance between any point of one and any point of the other.
+double box_gap2(const hydro::CandidateCell& a, const std::array<double, 3>& centre,
+                const std::array<double, 3>& half_width, const hydro::MinimumImage& image) {
+  double gap2 = 0.0;
+  for (int k = 0; k < 3; ++k) {
+    double delta = a.centre[k] - centre[k];
+    if (image.periodic) delta = image.wrap(delta, k);
+    const double gap = std::max(std::abs(delta) - a.half_width[k] - half_width[k], 0.0);
+    gap2 += gap * gap;
+  }
+  return gap2;
+}
+
+double reach2(double radius, double h_max, bool with_reach) {
+  const double reach = with_reach ? std::max(radius, h_max) : radius;
+  return reach * reach;
+}
+
+}  // namespace
+
 void HydroSolver::gather(int cell, double radius, bool with_reach,
                          std::vector<hydro::CandidateCell>& out, std::vector<int>* cells) const {
   out.clear();
@@ -53,18 +76,37 @@ void HydroSolver::gather(int cell, double radius, bool with_reach,
   for (std::size_t d = 0; d < cell_state_.size(); ++d) {
     const CellState& other = cell_state_[d];
     if (!other.has_gas) continue;
-    const double reach = with_reach ? std::max(radius, other.h_max) : radius;
-    double gap2 = 0.0;
-    for (int k = 0; k < 3; ++k) {
-      double delta = self.centre[k] - other.centre[k];
-      if (image.periodic) delta = image.wrap(delta, k);
-      const double gap = std::max(std::abs(delta) - self.half_width[k] - other.half_width[k], 0.0);
-      gap2 += gap * gap;
-    }
-    if (gap2 >= reach * reach) continue;
-    out.push_back({gas_range(static_cast<int>(d)), other.centre, other.half_width, other.h_max});
+    hydro::CandidateCell whole;
+    whole.centre = other.centre;
+    whole.half_width = other.half_width;
+    if (box_gap2(whole, self.centre, self.half_width, image) >=
+        reach2(radius, other.h_max, with_reach))
+      continue;
+    for (const hydro::CandidateCell& chunk : other.chunks)
+      if (box_gap2(chunk, self.centre, self.half_width, image) <
+          reach2(radius, chunk.h_max, with_reach))
+        out.push_back(chunk);
     if (cells) cells->push_back(static_cast<int>(d));
   }
+}
+
+void HydroSolver::filter(const hydro::CandidateCell& target, double radius, bool with_reach,
+                         const std::vector<hydro::CandidateCell>& from,
+                         std::vector<hydro::CandidateCell>& out) const {
+  out.clear();
+  const hydro::MinimumImage image(box_);
+  for (const hydro::CandidateCell& chunk : from)
+    if (box_gap2(chunk, target.centre, target.half_width, image) <
+        reach2(radius, chunk.h_max, with_reach))
+      out.push_back(chunk);
+}
+
+void HydroSolver::note_bins(int cell, const ParticleStore& gas) {
+  const hydro::IndexRange range = gas_range(cell);
+  const auto bins = gas.integer(Field::time_bin);
+  std::int64_t lowest = std::numeric_limits<std::int64_t>::max();
+  for (std::size_t i = range.begin; i < range.end; ++i) lowest = std::min(lowest, bins[i]);
+  cell_state_[cell].min_bin = lowest;
 }
 
 hydro::DensityParticles HydroSolver::density_particles(const ParticleStore& gas) const {
@@ -148,7 +190,12 @@ std::uint64_t HydroSolver::ghost_cell(int cell, ParticleStore& gas, bool initial
                               gas.real(Field::velocity_divergence), gas.real(Field::velocity_curl),
                               gamma_, {{}, pressure_terms_, sound_speeds_, balsara_});
   double h_max = 0.0;
-  for (std::size_t i = range.begin; i < range.end; ++i) h_max = std::max(h_max, h[i]);
+  for (hydro::CandidateCell& chunk : state.chunks) {
+    chunk.h_max = 0.0;
+    for (std::size_t i = chunk.range.begin; i < chunk.range.end; ++i)
+      chunk.h_max = std::max(chunk.h_max, h[i]);
+    h_max = std::max(h_max, chunk.h_max);
+  }
   state.h_max = h_max;
   return range.size();
 }
@@ -158,21 +205,26 @@ std::uint64_t HydroSolver::limiter_cell(int cell, const ParticleStore& gas) {
   const hydro::IndexRange range = gas_range(cell);
   for (std::size_t i = range.begin; i < range.end; ++i) wake_bins_[i] = -1;
   if (range.size() == 0) return 0;
-  std::vector<hydro::CandidateCell> candidates;
-  std::vector<int> gathered;
-  gather(cell, state.h_max, true, candidates, &gathered);
-  // Bins change only where gas was active: without any within reach there is nothing to do.
-  bool any_active = false;
-  for (const int d : gathered) any_active = any_active || cell_state_[d].active_gas > 0;
-  if (!any_active) return 0;
-  const hydro::LimiterParticles particles{gas.real(Field::coordinates),
-                                          gas.real(Field::smoothing_length),
-                                          gas.integer(Field::time_bin)};
   const auto bins = gas.integer(Field::time_bin);
-  for (std::size_t i = range.begin; i < range.end; ++i) {
-    const int lowest = hydro::min_neighbour_bin(particles, i, candidates, box_);
-    const int allowed = hydro::limit_time_bin(static_cast<int>(bins[i]), lowest);
-    if (allowed < bins[i]) wake_bins_[i] = allowed;
+  std::int64_t highest = 0;
+  for (std::size_t i = range.begin; i < range.end; ++i) highest = std::max(highest, bins[i]);
+  std::vector<hydro::CandidateCell> near, candidates;
+  std::vector<int> gathered;
+  gather(cell, state.h_max, true, near, &gathered);
+  // Nothing to limit unless some neighbour cell runs more than the margin faster.
+  std::int64_t lowest = std::numeric_limits<std::int64_t>::max();
+  for (const int d : gathered) lowest = std::min(lowest, cell_state_[d].min_bin);
+  if (hydro::limit_time_bin(static_cast<int>(highest), static_cast<int>(lowest)) >= highest)
+    return 0;
+  const hydro::LimiterParticles particles{gas.real(Field::coordinates),
+                                          gas.real(Field::smoothing_length), bins};
+  for (const hydro::CandidateCell& chunk : state.chunks) {
+    filter(chunk, chunk.h_max, true, near, candidates);
+    for (std::size_t i = chunk.range.begin; i < chunk.range.end; ++i) {
+      const int neighbours_lowest = hydro::min_neighbour_bin(particles, i, candidates, box_);
+      const int allowed = hydro::limit_time_bin(static_cast<int>(bins[i]), neighbours_lowest);
+      if (allowed < bins[i]) wake_bins_[i] = allowed;
+    }
   }
   return range.size();
 }

@@ -322,7 +322,14 @@ std::uint64_t Simulation::statistics_cell(int c) {
 }
 
 std::uint64_t Simulation::time_step_cell(int c) {
-  if (cell_active_[c] == 0) return 0;
+  // Bins of the gas, changed or not, are what the limiters nearby compare with.
+  const auto note_bins = [&] {
+    if (hydro_) hydro_->note_bins(c, state_.particles[Species::gas]);
+  };
+  if (cell_active_[c] == 0) {
+    note_bins();
+    return 0;
+  }
   const int largest = Timeline::largest_bin_at(now_);
   Tick next = kTimelineTicks;
   for_each_in_cell(
@@ -342,6 +349,7 @@ std::uint64_t Simulation::time_step_cell(int c) {
         next = std::min(next, begins[i] + step_length(bins[i]));
       });
   cell_next_tick_[c] = next;
+  note_bins();
   return cell_active_[c];
 }
 
@@ -432,6 +440,13 @@ StepReport Simulation::step_to(Tick tick, bool trace) {
     for (int k = 0; k < 3; ++k) local.momentum[k] += t.momentum[k];
     local.mass += t.mass;
     active += static_cast<long long>(cell_active_[c]);
+    if (hydro_) {
+      const HydroCellWork& w = hydro_->work(static_cast<int>(c));
+      hydro_work_.density_evaluations += w.density_evaluations;
+      hydro_work_.density_pairs += w.density_pairs;
+      hydro_work_.force_pairs += w.force_pairs;
+      hydro_work_.iterations_in_ghost += w.iterations_in_ghost;
+    }
   }
   double send[8] = {local.e_kin,       local.e_therm,     local.e_pot, local.momentum[0],
                     local.momentum[1], local.momentum[2], local.mass,  static_cast<double>(active)};
@@ -439,6 +454,7 @@ StepReport Simulation::step_to(Tick tick, bool trace) {
   MPI_Allreduce(send, sum, 8, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
   report.totals = {sum[0], sum[1], sum[2], {sum[3], sum[4], sum[5]}, sum[6]};
   report.active = static_cast<long long>(sum[7]);
+  updates_ += report.active;
   report.wall_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
   return report;

@@ -58,7 +58,9 @@ foreach(case IN ITEMS
     count_mismatch_hdf5 gadget_bad_marker gadget_truncated gadget_count_mismatch
     missing_end_time missing_softening periodic_without_box output_time_outside unknown_problem
     unknown_generator_parameter nonpositive_softening tolerance_out_of_range
-    gravity_in_rectangular_box output_first_without_interval)
+    gravity_in_rectangular_box output_first_without_interval gamma_not_above_one
+    nonpositive_neighbours negative_internal_energy negative_density zero_mass_gas
+    smoothing_length_cannot_converge)
   stardag_e2e_test(bad_input.${case} bad_input.py ${case})
 endforeach()
 stardag_e2e_test(cli.help_and_version cli.py help_and_version)

@@ -237,6 +237,62 @@ def case_unknown_generator_parameter(cwd):
     expect_error(cwd, ["ic", "sedov", "--set", "resolutoin=4", "-o", "x.hdf5"], "resolutoin")
 
 
+# SPH: a lattice of 8^3 gas particles in the periodic unit box, with hydro on.
+SPH = """hydro: {{enabled: true{extra}}}
+"""
+
+
+def sph_run(cwd, edit, *fragments, hydro=""):
+    ic = make_ic(cwd, "uniform", "ic.hdf5", "n=8")
+    if edit:
+        with h5py.File(ic, "r+") as f:
+            edit(f)
+    text = GOOD.format(ic="ic.hdf5").replace("hydro: {enabled: false}\n", "")
+    cfg = config(cwd, text + SPH.format(extra=hydro))
+    expect_error(cwd, ["run", cfg], *fragments)
+
+
+def _set_gas(name, index, value):
+    def edit(f):
+        data = f["PartType0/" + name][...]
+        data[index] = value
+        f["PartType0/" + name][...] = data
+    return edit
+
+
+def case_gamma_not_above_one(cwd):
+    sph_run(cwd, None, "hydro.gamma", hydro=", gamma: 1.0")
+
+
+def case_nonpositive_neighbours(cwd):
+    sph_run(cwd, None, "hydro.neighbours", hydro=", neighbours: 0")
+
+
+def case_negative_internal_energy(cwd):
+    sph_run(cwd, _set_gas("InternalEnergy", 7, -1.0), "InternalEnergy", "negative", "ID 8")
+
+
+def case_negative_density(cwd):
+    sph_run(cwd, _set_gas("Density", 5, -2.0), "gas particle", "negative Density")
+
+
+def case_zero_mass_gas(cwd):
+    def edit(f):
+        if "Masses" in f["PartType0"]:
+            _set_gas("Masses", 3, 0.0)(f)
+        else:  # masses from the MassTable: write the column
+            n = f["PartType0/ParticleIDs"].shape[0]
+            m = np.full(n, f["Header"].attrs["MassTable"][0])
+            m[3] = 0.0
+            f["PartType0"].create_dataset("Masses", data=m)
+    sph_run(cwd, edit, "Masses", "non-positive", "ID 4")
+
+
+def case_smoothing_length_cannot_converge(cwd):
+    # 512 particles cannot give each 600 neighbours inside half the periodic box.
+    sph_run(cwd, None, "gas particle", "smoothing length", hydro=", neighbours: 600")
+
+
 if __name__ == "__main__":
     name = sys.argv[1]
     cwd = workdir(name)

@@ -54,6 +54,8 @@ class HydroSolver {
   std::uint64_t ghost_cell(int cell, ParticleStore& gas, bool initial);
   template <typename Active>
   std::uint64_t force_cell(int cell, ParticleStore& gas, Active&& active);
+  // After time_step: the smallest bin of the cell's gas, which the limiters nearby read.
+  void note_bins(int cell, const ParticleStore& gas);
   // Computes, for the cell's gas, the bin the limiter imposes (see wake_bin).
   std::uint64_t limiter_cell(int cell, const ParticleStore& gas);
   // The bin the limiter imposes on gas particle i this step, or -1 for none.
@@ -72,15 +74,25 @@ class HydroSolver {
     std::array<double, 3> half_width{};
     double h_max = 0.0;            // largest h of the cell's gas (after ghost)
     std::uint64_t active_gas = 0;  // active gas this step (from density)
+    std::int64_t min_bin = 0;      // smallest time bin of the cell's gas (after time_step)
+    // The gas in chunks of kChunk consecutive (Peano-Hilbert-ordered, so compact) particles,
+    // each with its box and largest h: the units the SPH loops test against a target's reach.
+    std::vector<physics::hydro::CandidateCell> chunks;
     std::vector<Pending> pending;  // density -> ghost
   };
+  static constexpr std::size_t kChunk = 32;
 
   physics::hydro::IndexRange gas_range(int cell) const;
-  // Cells with gas whose box comes within max(radius, their h_max if `with_reach`) of the
-  // box of `cell`, as candidates of the SPH loops (and their cell numbers in `cells`).
+  // The chunks of the cells with gas that come within max(radius, their h_max if
+  // `with_reach`) of the box of `cell`: the candidates of the SPH loops (and the cell numbers
+  // in `cells`).
   void gather(int cell, double radius, bool with_reach,
               std::vector<physics::hydro::CandidateCell>& out,
               std::vector<int>* cells = nullptr) const;
+  // Those of `from` within reach of the box of `target` (a chunk of targets).
+  void filter(const physics::hydro::CandidateCell& target, double radius, bool with_reach,
+              const std::vector<physics::hydro::CandidateCell>& from,
+              std::vector<physics::hydro::CandidateCell>& out) const;
   physics::hydro::DensityParticles density_particles(const ParticleStore& gas) const;
   void store_density(ParticleStore& gas, std::size_t i, double h,
                      const physics::hydro::DensitySums& sums) const;
@@ -110,6 +122,7 @@ void HydroSolver::predict_cell(int cell, ParticleStore& gas, double drift_dt, La
   const physics::hydro::IndexRange range = gas_range(cell);
   CellState& state = cell_state_[cell];
   state.has_gas = range.size() > 0;
+  state.chunks.clear();
   if (!state.has_gas) return;
   const auto pos = gas.real(Field::coordinates);
   const auto vel = gas.real(Field::velocities);
@@ -120,25 +133,38 @@ void HydroSolver::predict_cell(int cell, ParticleStore& gas, double drift_dt, La
   const auto div_v = gas.real(Field::velocity_divergence);
   auto rho = gas.real(Field::density);
   auto h = gas.real(Field::smoothing_length);
-  std::array<double, 3> lo, hi;
-  lo.fill(std::numeric_limits<double>::max());
-  hi.fill(-std::numeric_limits<double>::max());
-  for (std::size_t i = range.begin; i < range.end; ++i) {
-    const double dt = lag(i);
+  constexpr double kHuge = std::numeric_limits<double>::max();
+  std::array<double, 3> cell_lo{kHuge, kHuge, kHuge}, cell_hi{-kHuge, -kHuge, -kHuge};
+  for (std::size_t first = range.begin; first < range.end; first += kChunk) {
+    const std::size_t last = std::min(first + kChunk, range.end);
+    std::array<double, 3> lo{kHuge, kHuge, kHuge}, hi{-kHuge, -kHuge, -kHuge};
+    for (std::size_t i = first; i < last; ++i) {
+      const double dt = lag(i);
+      for (int k = 0; k < 3; ++k) {
+        predicted_velocities_[3 * i + k] =
+            vel[3 * i + k] + (grav[3 * i + k] + hydro[3 * i + k]) * dt;
+        lo[k] = std::min(lo[k], pos[3 * i + k]);
+        hi[k] = std::max(hi[k], pos[3 * i + k]);
+      }
+      predicted_entropies_[i] = entropy[i] + entropy_rate[i] * dt;
+      if (drift_dt != 0.0) {  // Gadget-2's prediction, exact to first order in div v dt
+        rho[i] = physics::hydro::predict_density(rho[i], div_v[i], drift_dt);
+        h[i] = physics::hydro::predict_smoothing_length(h[i], div_v[i], drift_dt);
+      }
+    }
+    physics::hydro::CandidateCell chunk;
+    chunk.range = {first, last};
     for (int k = 0; k < 3; ++k) {
-      predicted_velocities_[3 * i + k] = vel[3 * i + k] + (grav[3 * i + k] + hydro[3 * i + k]) * dt;
-      lo[k] = std::min(lo[k], pos[3 * i + k]);
-      hi[k] = std::max(hi[k], pos[3 * i + k]);
+      chunk.centre[k] = 0.5 * (lo[k] + hi[k]);
+      chunk.half_width[k] = 0.5 * (hi[k] - lo[k]);
+      cell_lo[k] = std::min(cell_lo[k], lo[k]);
+      cell_hi[k] = std::max(cell_hi[k], hi[k]);
     }
-    predicted_entropies_[i] = entropy[i] + entropy_rate[i] * dt;
-    if (drift_dt != 0.0) {  // Gadget-2's prediction, exact to first order in div v dt
-      rho[i] = physics::hydro::predict_density(rho[i], div_v[i], drift_dt);
-      h[i] = physics::hydro::predict_smoothing_length(h[i], div_v[i], drift_dt);
-    }
+    state.chunks.push_back(chunk);
   }
   for (int k = 0; k < 3; ++k) {
-    state.centre[k] = 0.5 * (lo[k] + hi[k]);
-    state.half_width[k] = 0.5 * (hi[k] - lo[k]);
+    state.centre[k] = 0.5 * (cell_lo[k] + cell_hi[k]);
+    state.half_width[k] = 0.5 * (cell_hi[k] - cell_lo[k]);
   }
 }
 
@@ -158,26 +184,33 @@ std::uint64_t HydroSolver::density_cell(int cell, ParticleStore& gas, Active&& a
       radius = std::max(radius, h[i]);
     }
   if (state.active_gas == 0) return 0;
-  std::vector<physics::hydro::CandidateCell> candidates;
-  gather(cell, radius, false, candidates);
+  std::vector<physics::hydro::CandidateCell> near, candidates;
+  gather(cell, radius, false, near);
   const physics::hydro::DensityParticles particles = density_particles(gas);
-  for (std::size_t i = range.begin; i < range.end; ++i) {
-    if (!active(i)) continue;
-    physics::hydro::SmoothingLengthState iteration(h[i]);
-    if (!(iteration.h > 0.0) || !std::isfinite(iteration.h))
-      fail("gas particle {}: smoothing length {} is not a positive number", gas.ids()[i],
-           iteration.h);
-    const physics::hydro::DensitySums sums =
-        physics::hydro::density_sums(particles, i, iteration.h, candidates, box_);
-    ++work_[cell].density_evaluations;
-    const double h_tried = iteration.h;
-    if (physics::hydro::update_smoothing_length(iteration, sums, mass[i] * smoothing_.neighbours,
-                                                smoothing_.tolerance)
-            .converged) {
-      store_density(gas, i, h_tried, sums);
-      work_[cell].density_pairs += static_cast<std::uint64_t>(sums.neighbours);
-    } else {
-      state.pending.push_back({i, iteration});
+  for (const physics::hydro::CandidateCell& chunk : state.chunks) {
+    double chunk_radius = 0.0;
+    for (std::size_t i = chunk.range.begin; i < chunk.range.end; ++i)
+      if (active(i)) chunk_radius = std::max(chunk_radius, h[i]);
+    if (chunk_radius == 0.0) continue;
+    filter(chunk, chunk_radius, false, near, candidates);
+    for (std::size_t i = chunk.range.begin; i < chunk.range.end; ++i) {
+      if (!active(i)) continue;
+      physics::hydro::SmoothingLengthState iteration(h[i]);
+      if (!(iteration.h > 0.0) || !std::isfinite(iteration.h))
+        fail("gas particle {}: smoothing length {} is not a positive number", gas.ids()[i],
+             iteration.h);
+      const physics::hydro::DensitySums sums =
+          physics::hydro::density_sums(particles, i, iteration.h, candidates, box_);
+      ++work_[cell].density_evaluations;
+      const double h_tried = iteration.h;
+      if (physics::hydro::update_smoothing_length(iteration, sums, mass[i] * smoothing_.neighbours,
+                                                  smoothing_.tolerance)
+              .converged) {
+        store_density(gas, i, h_tried, sums);
+        work_[cell].density_pairs += static_cast<std::uint64_t>(sums.neighbours);
+      } else {
+        state.pending.push_back({i, iteration});
+      }
     }
   }
   return state.active_gas;
@@ -189,15 +222,11 @@ std::uint64_t HydroSolver::force_cell(int cell, ParticleStore& gas, Active&& act
   if (state.active_gas == 0) return 0;
   const physics::hydro::IndexRange range = gas_range(cell);
   const auto h = gas.real(Field::smoothing_length);
-  std::vector<std::size_t> targets;
   double radius = 0.0;
   for (std::size_t i = range.begin; i < range.end; ++i)
-    if (active(i)) {
-      targets.push_back(i);
-      radius = std::max(radius, h[i]);
-    }
-  std::vector<physics::hydro::CandidateCell> candidates;
-  gather(cell, radius, true, candidates);
+    if (active(i)) radius = std::max(radius, h[i]);
+  std::vector<physics::hydro::CandidateCell> near, candidates;
+  gather(cell, radius, true, near);
   const physics::hydro::ForceParticles particles{gas.real(Field::coordinates),
                                                  predicted_velocities_,
                                                  gas.real(Field::masses),
@@ -207,21 +236,29 @@ std::uint64_t HydroSolver::force_cell(int cell, ParticleStore& gas, Active&& act
                                                  sound_speeds_,
                                                  balsara_,
                                                  {}};
-  const physics::hydro::ForceResults out{gas.real(Field::hydro_acceleration),
-                                         gas.real(Field::entropy_rate),
-                                         gas.real(Field::max_signal_velocity),
-                                         {}};
-  std::uint64_t pairs = 0;
-  for (const std::size_t i : targets) {
-    const physics::hydro::HydroForce f =
-        physics::hydro::hydro_force(particles, i, candidates, box_, force_params_);
-    for (int k = 0; k < 3; ++k) out.accelerations[3 * i + k] = f.acceleration[k];
-    out.entropy_rates[i] = f.entropy_rate;
-    out.max_signal_velocities[i] = f.max_signal_velocity;
-    pairs += static_cast<std::uint64_t>(f.neighbours);
+  auto acceleration = gas.real(Field::hydro_acceleration);
+  auto entropy_rate = gas.real(Field::entropy_rate);
+  auto signal_velocity = gas.real(Field::max_signal_velocity);
+  std::uint64_t pairs = 0, targets = 0;
+  for (const physics::hydro::CandidateCell& chunk : state.chunks) {
+    double chunk_radius = 0.0;
+    for (std::size_t i = chunk.range.begin; i < chunk.range.end; ++i)
+      if (active(i)) chunk_radius = std::max(chunk_radius, h[i]);
+    if (chunk_radius == 0.0) continue;
+    filter(chunk, chunk_radius, true, near, candidates);
+    for (std::size_t i = chunk.range.begin; i < chunk.range.end; ++i) {
+      if (!active(i)) continue;
+      const physics::hydro::HydroForce f =
+          physics::hydro::hydro_force(particles, i, candidates, box_, force_params_);
+      for (int k = 0; k < 3; ++k) acceleration[3 * i + k] = f.acceleration[k];
+      entropy_rate[i] = f.entropy_rate;
+      signal_velocity[i] = f.max_signal_velocity;
+      pairs += static_cast<std::uint64_t>(f.neighbours);
+      ++targets;
+    }
   }
   work_[cell].force_pairs = pairs;
-  return targets.size();
+  return targets;
 }
 
 }  // namespace stardag

@@ -49,6 +49,10 @@ class Simulation {
   const tasks::TaskGraph& graph() const { return *graph_; }
   const CellTree& cells() const { return cells_; }
   const HydroSolver* hydro() const { return hydro_ ? &*hydro_ : nullptr; }
+  // SPH neighbour work summed over all steps so far (this rank).
+  const HydroCellWork& hydro_work() const { return hydro_work_; }
+  // Particle updates (active particles summed over steps, all ranks).
+  long long updates() const { return updates_; }
   long long steps() const { return steps_; }
 
  private:
@@ -99,6 +103,8 @@ class Simulation {
   std::vector<double> cell_moved_;  // bound on how far its particles moved since the rebuild
   std::vector<std::uint64_t> cell_active_;
 
+  HydroCellWork hydro_work_;
+  long long updates_ = 0;
   Tick now_ = 0;
   Tick drifted_to_ = 0;
   long long steps_ = 0;
