@@ -76,6 +76,8 @@ class Simulation {
   bool active(const ParticleStore& store, std::size_t i) const;
   double step_middle_time(const ParticleStore& store, std::size_t i) const;
   double max_step_of(const ParticleStore& store, std::size_t i) const;
+  // The particle's potential predicted to now (its own, if active).
+  double potential_now(const ParticleStore& store, std::size_t i) const;
   // Gravity plus, for gas under SPH, the hydrodynamical acceleration.
   std::array<double, 3> total_acceleration(const ParticleStore& store, std::size_t i) const;
   // Kicks velocity (and, for gas under SPH, entropy) of particle i over dt.
