@@ -218,9 +218,18 @@ std::uint64_t HydroSolver::limiter_cell(int cell, const ParticleStore& gas) {
     return 0;
   const hydro::LimiterParticles particles{gas.real(Field::coordinates),
                                           gas.real(Field::smoothing_length), bins};
+  const auto limited = [&](std::int64_t bin) {
+    return hydro::limit_time_bin(static_cast<int>(bin), static_cast<int>(lowest)) < bin;
+  };
   for (const hydro::CandidateCell& chunk : state.chunks) {
+    std::int64_t chunk_highest = 0;
+    for (std::size_t i = chunk.range.begin; i < chunk.range.end; ++i)
+      chunk_highest = std::max(chunk_highest, bins[i]);
+    if (!limited(chunk_highest)) continue;
     filter(chunk, chunk.h_max, true, near, candidates);
     for (std::size_t i = chunk.range.begin; i < chunk.range.end; ++i) {
+      // Within the margin of the fastest cell nearby: no neighbour can limit it.
+      if (!limited(bins[i])) continue;
       const int neighbours_lowest = hydro::min_neighbour_bin(particles, i, candidates, box_);
       const int allowed = hydro::limit_time_bin(static_cast<int>(bins[i]), neighbours_lowest);
       if (allowed < bins[i]) wake_bins_[i] = allowed;
