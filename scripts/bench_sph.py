@@ -31,6 +31,8 @@ def run_one(args, n):
            "--set", f"time.max_step={args.max_step}",
            "--set", f"output.times=[{args.end}]", "--set", f"output.directory={out}",
            "--set", f"output.task_trace={args.trace_every}"]
+    for extra in args.set:
+        cmd += ["--set", extra]
     if args.ranks > 1:
         cmd = ["mpirun", "--oversubscribe", "--allow-run-as-root", "-np", str(args.ranks)] + cmd
     proc = subprocess.run(cmd, capture_output=True, text=True)
@@ -83,6 +85,8 @@ def main(argv=None):
     parser.add_argument("--max-step", type=float, default=0.01)
     parser.add_argument("--trace-every", type=int, default=10)
     parser.add_argument("--check", action="store_true", help="compare with the exact solution")
+    parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                        help="passed on to stardag run (repeatable)")
     parser.add_argument("--stardag", default=str(ROOT / "build" / "bin" / "stardag"))
     parser.add_argument("--out", default="output/bench_sph")
     args = parser.parse_args(argv)

@@ -105,6 +105,11 @@ const std::vector<KeySpec>& schema() {
        .doc = "artificial viscosity strength",
        .min = 0.0,
        .max = 10.0},
+      {.path = "hydro.balsara",
+       .type = KeyType::boolean,
+       .default_value = "true",
+       .doc = "Balsara (1995) switch on the viscosity (Gadget-2); false: full viscosity in "
+              "shear flows too"},
       {.path = "hydro.courant",
        .type = KeyType::real,
        .default_value = "0.15",

@@ -102,6 +102,7 @@ class HydroSolver {
 
   double gamma_;
   double courant_;
+  bool balsara_switch_;  // hydro.balsara; off: the viscosity acts at full strength everywhere
   physics::hydro::SmoothingLengthParams smoothing_;
   physics::hydro::ForceParams force_params_;
   std::array<double, 3> box_;
