@@ -10,6 +10,7 @@ namespace hydro = physics::hydro;
 HydroSolver::HydroSolver(const Config& config, const std::array<double, 3>& periodic_box)
     : gamma_(config.real("hydro.gamma")),
       courant_(config.real("hydro.courant")),
+      balsara_switch_(config.boolean("hydro.balsara")),
       box_(periodic_box) {
   smoothing_.neighbours = config.real("hydro.neighbours");
   smoothing_.tolerance = config.real("hydro.neighbour_deviation");
@@ -36,6 +37,70 @@ void HydroSolver::reset(const CellTree& cells, std::size_t gas_count) {
   sound_speeds_.assign(gas_count, 0.0);
   balsara_.assign(gas_count, 0.0);
   wake_bins_.assign(gas_count, -1);
+  leaf_of_node_.assign(cells.cells.size(), -1);
+  for (std::size_t c = 0; c < cells.top_level.size(); ++c)
+    leaf_of_node_[cells.top_level[c]] = static_cast<int>(c);
+  nodes_.assign(cells.cells.size(), NodeBox{});
+  begin_step();
+}
+
+void HydroSolver::begin_step() {
+  boxes_ready_.store(false, std::memory_order_relaxed);
+  reach_ready_.store(false, std::memory_order_relaxed);
+}
+
+void HydroSolver::ensure_boxes() {
+  if (boxes_ready_.load(std::memory_order_acquire)) return;
+  std::lock_guard<std::mutex> lock(nodes_mutex_);
+  if (boxes_ready_.load(std::memory_order_relaxed)) return;
+  constexpr double kHuge = std::numeric_limits<double>::max();
+  for (NodeBox& node : nodes_) {
+    node.lo.fill(kHuge);
+    node.hi.fill(-kHuge);
+    node.has_gas = false;
+  }
+  // Children come after their parents in the node array: a reverse sweep is bottom-up.
+  for (std::size_t n = nodes_.size(); n-- > 0;) {
+    NodeBox& node = nodes_[n];
+    if (const int leaf = leaf_of_node_[n]; leaf >= 0 && cell_state_[leaf].has_gas) {
+      const CellState& state = cell_state_[leaf];
+      node.has_gas = true;
+      for (int k = 0; k < 3; ++k) {
+        node.lo[k] = state.centre[k] - state.half_width[k];
+        node.hi[k] = state.centre[k] + state.half_width[k];
+      }
+    }
+    if (node.has_gas) {
+      for (int k = 0; k < 3; ++k) {
+        node.centre[k] = 0.5 * (node.lo[k] + node.hi[k]);
+        node.half_width[k] = 0.5 * (node.hi[k] - node.lo[k]);
+      }
+      if (const int parent = cells_->cells[n].parent; parent >= 0) {
+        NodeBox& up = nodes_[parent];
+        up.has_gas = true;
+        for (int k = 0; k < 3; ++k) {
+          up.lo[k] = std::min(up.lo[k], node.lo[k]);
+          up.hi[k] = std::max(up.hi[k], node.hi[k]);
+        }
+      }
+    }
+  }
+  boxes_ready_.store(true, std::memory_order_release);
+}
+
+void HydroSolver::ensure_reach() {
+  ensure_boxes();
+  if (reach_ready_.load(std::memory_order_acquire)) return;
+  std::lock_guard<std::mutex> lock(nodes_mutex_);
+  if (reach_ready_.load(std::memory_order_relaxed)) return;
+  for (NodeBox& node : nodes_) node.h_max = 0.0;
+  for (std::size_t n = nodes_.size(); n-- > 0;) {
+    NodeBox& node = nodes_[n];
+    if (const int leaf = leaf_of_node_[n]; leaf >= 0) node.h_max = cell_state_[leaf].h_max;
+    if (const int parent = cells_->cells[n].parent; parent >= 0)
+      nodes_[parent].h_max = std::max(nodes_[parent].h_max, node.h_max);
+  }
+  reach_ready_.store(true, std::memory_order_release);
 }
 
 hydro::IndexRange HydroSolver::gas_range(int cell) const {
@@ -73,20 +138,31 @@ void HydroSolver::gather(int cell, double radius, bool with_reach,
   if (cells) cells->clear();
   const CellState& self = cell_state_[cell];
   const hydro::MinimumImage image(box_);
-  for (std::size_t d = 0; d < cell_state_.size(); ++d) {
-    const CellState& other = cell_state_[d];
-    if (!other.has_gas) continue;
-    hydro::CandidateCell whole;
-    whole.centre = other.centre;
-    whole.half_width = other.half_width;
-    if (box_gap2(whole, self.centre, self.half_width, image) >=
-        reach2(radius, other.h_max, with_reach))
+  // Depth first through the cell tree, children in key order: the leaves come out in
+  // Peano-Hilbert order, the same for every thread count.
+  int stack[64 * 8];
+  int top = 0;
+  stack[top++] = 0;
+  while (top > 0) {
+    const int n = stack[--top];
+    const NodeBox& node = nodes_[n];
+    if (!node.has_gas) continue;
+    hydro::CandidateCell bounds;
+    bounds.centre = node.centre;
+    bounds.half_width = node.half_width;
+    if (box_gap2(bounds, self.centre, self.half_width, image) >=
+        reach2(radius, node.h_max, with_reach))
       continue;
-    for (const hydro::CandidateCell& chunk : other.chunks)
-      if (box_gap2(chunk, self.centre, self.half_width, image) <
-          reach2(radius, chunk.h_max, with_reach))
-        out.push_back(chunk);
-    if (cells) cells->push_back(static_cast<int>(d));
+    if (const int leaf = leaf_of_node_[n]; leaf >= 0) {
+      for (const hydro::CandidateCell& chunk : cell_state_[leaf].chunks)
+        if (box_gap2(chunk, self.centre, self.half_width, image) <
+            reach2(radius, chunk.h_max, with_reach))
+          out.push_back(chunk);
+      if (cells) cells->push_back(leaf);
+      continue;
+    }
+    const Cell& c = cells_->cells[n];
+    for (int child = c.first_child + c.children; child-- > c.first_child;) stack[top++] = child;
   }
 }
 
@@ -144,6 +220,7 @@ std::uint64_t HydroSolver::ghost_cell(int cell, ParticleStore& gas, bool initial
   if (range.size() == 0) return 0;
   const auto mass = gas.real(Field::masses);
   if (!state.pending.empty()) {
+    ensure_boxes();
     std::vector<hydro::CandidateCell> candidates;
     double covered = 0.0;
     const hydro::DensityParticles particles = density_particles(gas);
@@ -189,6 +266,9 @@ std::uint64_t HydroSolver::ghost_cell(int cell, ParticleStore& gas, bool initial
   hydro::prepare_force_inputs(range, predicted_entropies_, rho, h, gas.real(Field::grad_h_factor),
                               gas.real(Field::velocity_divergence), gas.real(Field::velocity_curl),
                               gamma_, {{}, pressure_terms_, sound_speeds_, balsara_});
+  if (!balsara_switch_)
+    std::fill(balsara_.begin() + static_cast<std::ptrdiff_t>(range.begin),
+              balsara_.begin() + static_cast<std::ptrdiff_t>(range.end), 1.0);
   double h_max = 0.0;
   for (hydro::CandidateCell& chunk : state.chunks) {
     chunk.h_max = 0.0;
@@ -208,6 +288,7 @@ std::uint64_t HydroSolver::limiter_cell(int cell, const ParticleStore& gas) {
   const auto bins = gas.integer(Field::time_bin);
   std::int64_t highest = 0;
   for (std::size_t i = range.begin; i < range.end; ++i) highest = std::max(highest, bins[i]);
+  ensure_reach();
   std::vector<hydro::CandidateCell> near, candidates;
   std::vector<int> gathered;
   gather(cell, state.h_max, true, near, &gathered);

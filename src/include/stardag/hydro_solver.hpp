@@ -8,9 +8,11 @@
 // come within reach, so results are the same for any number of threads.
 #include <algorithm>
 #include <array>
+#include <atomic>
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <mutex>
 #include <vector>
 
 #include "stardag/cells.hpp"
@@ -42,6 +44,8 @@ class HydroSolver {
 
   // After a rebuild: storage for the new cells and gas order.
   void reset(const CellTree& cells, std::size_t gas_count);
+  // Before each step's graph runs: the boxes of the cell tree are to be made anew.
+  void begin_step();
 
   // Task bodies; `active(i)` says whether gas particle i's step ends now, `lag(i)` is the
   // time from the middle of its step to now (what velocities and entropies are predicted
@@ -82,6 +86,17 @@ class HydroSolver {
   };
   static constexpr std::size_t kChunk = 32;
 
+  // The boxes (after the drifts) and largest h (after the ghosts) of every node of the cell
+  // tree, bottom-up, made once per step by whichever task needs them first.
+  struct NodeBox {
+    std::array<double, 3> lo{}, hi{};
+    std::array<double, 3> centre{}, half_width{};
+    double h_max = 0.0;
+    bool has_gas = false;
+  };
+  void ensure_boxes();
+  void ensure_reach();
+
   physics::hydro::IndexRange gas_range(int cell) const;
   // The chunks of the cells with gas that come within max(radius, their h_max if
   // `with_reach`) of the box of `cell`: the candidates of the SPH loops (and the cell numbers
@@ -110,6 +125,10 @@ class HydroSolver {
 
   const CellTree* cells_ = nullptr;
   std::vector<CellState> cell_state_;
+  std::vector<int> leaf_of_node_;  // top-level cell of a tree node, -1 for inner nodes
+  std::vector<NodeBox> nodes_;
+  std::atomic<bool> boxes_ready_{false}, reach_ready_{false};
+  std::mutex nodes_mutex_;
   std::vector<HydroCellWork> work_;
   // Per gas particle, recomputed every step.
   std::vector<double> predicted_velocities_;  // interleaved xyz
@@ -185,6 +204,7 @@ std::uint64_t HydroSolver::density_cell(int cell, ParticleStore& gas, Active&& a
       radius = std::max(radius, h[i]);
     }
   if (state.active_gas == 0) return 0;
+  ensure_boxes();
   std::vector<physics::hydro::CandidateCell> near, candidates;
   gather(cell, radius, false, near);
   const physics::hydro::DensityParticles particles = density_particles(gas);
@@ -226,6 +246,7 @@ std::uint64_t HydroSolver::force_cell(int cell, ParticleStore& gas, Active&& act
   double radius = 0.0;
   for (std::size_t i = range.begin; i < range.end; ++i)
     if (active(i)) radius = std::max(radius, h[i]);
+  ensure_reach();
   std::vector<physics::hydro::CandidateCell> near, candidates;
   gather(cell, radius, true, near);
   const physics::hydro::ForceParticles particles{gas.real(Field::coordinates),
