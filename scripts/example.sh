@@ -4,9 +4,10 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
 build=${STARDAG_BUILD_DIR:-build}
-"$build/bin/stardag" run configs/example.yaml "$@"
-/usr/bin/python3 scripts/plot_trace.py output/example/tasks/step_000020.trace.json \
-  -o output/example/trace_step_000020.png
+"$build/bin/stardag" run configs/example.yaml --threads "${STARDAG_THREADS:-2}" "$@"
+/usr/bin/python3 scripts/hydro/evrard.py output/example --png output/example/evrard.png
+/usr/bin/python3 scripts/plot_trace.py output/example/tasks/step_000100.trace.json \
+  -o output/example/trace_step_000100.png
 echo "example: done; in output/example/: snapshots, statistics.csv, used_config.yaml,"
-echo "  task traces in tasks/ (summary.csv, Chrome traces for Perfetto, DOT graphs) and"
-echo "  trace_step_000020.png, the plot of one step's tasks per thread"
+echo "  evrard.png (energies against time), task traces in tasks/ (summary.csv, Chrome"
+echo "  traces for Perfetto, DOT graphs) and trace_step_000100.png, one step's tasks per thread"

@@ -94,7 +94,7 @@ const std::vector<KeySpec>& schema() {
        .min_exclusive = true},
       {.path = "hydro.neighbour_deviation",
        .type = KeyType::real,
-       .default_value = "0.01",
+       .default_value = "1e-4",
        .doc = "tolerance on the kernel mass, relative to hydro.neighbours",
        .min = 0.0,
        .max = 0.5,

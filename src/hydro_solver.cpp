@@ -182,7 +182,9 @@ void HydroSolver::note_bins(int cell, const ParticleStore& gas) {
   const auto bins = gas.integer(Field::time_bin);
   std::int64_t lowest = std::numeric_limits<std::int64_t>::max();
   for (std::size_t i = range.begin; i < range.end; ++i) lowest = std::min(lowest, bins[i]);
-  cell_state_[cell].min_bin = lowest;
+  CellState& state = cell_state_[cell];
+  state.min_bin = lowest;
+  state.bins_changed = state.active_gas > 0 || state.woken;
 }
 
 hydro::DensityParticles HydroSolver::density_particles(const ParticleStore& gas) const {
@@ -292,9 +294,14 @@ std::uint64_t HydroSolver::limiter_cell(int cell, const ParticleStore& gas) {
   std::vector<hydro::CandidateCell> near, candidates;
   std::vector<int> gathered;
   gather(cell, state.h_max, true, near, &gathered);
-  // Nothing to limit unless some neighbour cell runs more than the margin faster.
+  // Nothing to limit unless some neighbour cell whose bins changed this step runs more than
+  // the margin faster: against the others the limit was met when they last changed.
+  // A cell whose own bins changed is checked against every neighbour cell.
   std::int64_t lowest = std::numeric_limits<std::int64_t>::max();
-  for (const int d : gathered) lowest = std::min(lowest, cell_state_[d].min_bin);
+  for (const int d : gathered)
+    if (state.bins_changed || cell_state_[d].bins_changed)
+      lowest = std::min(lowest, cell_state_[d].min_bin);
+  if (lowest == std::numeric_limits<std::int64_t>::max()) return 0;
   if (hydro::limit_time_bin(static_cast<int>(highest), static_cast<int>(lowest)) >= highest)
     return 0;
   const hydro::LimiterParticles particles{gas.real(Field::coordinates),

@@ -412,6 +412,7 @@ void Simulation::apply_wake_ups(int c) {
     begins[i] = end - length;
     kick_particle(gas, i, step_middle_time(gas, i) - old_middle);
   }
+  hydro_->note_wake_ups(c, changed);
   if (!changed) return;
   Tick next = kTimelineTicks;
   for_each_in_cell(cell, state_.particles, [&](ParticleStore& store, std::size_t i) {

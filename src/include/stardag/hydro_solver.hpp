@@ -64,6 +64,8 @@ class HydroSolver {
   std::uint64_t limiter_cell(int cell, const ParticleStore& gas);
   // The bin the limiter imposes on gas particle i this step, or -1 for none.
   int wake_bin(std::size_t i) const { return wake_bins_[i]; }
+  // After kick1 applied the wake-ups of a cell: whether any particle was woken.
+  void note_wake_ups(int cell, bool any) { cell_state_[cell].woken = any; }
 
   const HydroCellWork& work(int cell) const { return work_[cell]; }
 
@@ -79,6 +81,8 @@ class HydroSolver {
     double h_max = 0.0;            // largest h of the cell's gas (after ghost)
     std::uint64_t active_gas = 0;  // active gas this step (from density)
     std::int64_t min_bin = 0;      // smallest time bin of the cell's gas (after time_step)
+    bool bins_changed = true;      // some gas bin changed this step (active or woken)
+    bool woken = false;            // the limiter woke some of its gas in the last step
     // The gas in chunks of kChunk consecutive (Peano-Hilbert-ordered, so compact) particles,
     // each with its box and largest h: the units the SPH loops test against a target's reach.
     std::vector<physics::hydro::CandidateCell> chunks;

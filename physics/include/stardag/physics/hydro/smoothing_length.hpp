@@ -23,7 +23,7 @@ namespace stardag::physics::hydro {
 
 struct SmoothingLengthParams {
   double neighbours = 48.0;  // N_sph (hydro.neighbours): kernel mass = m_i N_sph
-  double tolerance = 0.01;   // relative tolerance on the kernel mass (hydro.neighbour_deviation)
+  double tolerance = 1e-4;   // relative tolerance on the kernel mass (hydro.neighbour_deviation)
   int max_iterations = 100;  // density evaluations per particle before giving up
 };
 
