@@ -3,8 +3,8 @@
 
 For each size it runs `stardag run` once and reports wall time per step, particle updates
 per second per core, neighbour pairs per second per core, the core time in the density,
-ghost, force and limiter tasks (from the task summaries of every `--trace-every`-th step,
-scaled to all steps), and peak memory per particle. With --check it also compares the
+ghost, force and limiter tasks (the run's own accounting), and peak memory per particle;
+every `--trace-every`-th step is traced (output/.../tasks/). With --check it also compares the
 final snapshot with the exact solution (scripts/hydro/sedov.py).
 
     /usr/bin/python3 scripts/bench_sph.py                       # 64^3 and 128^3 to t = 0.05
@@ -13,7 +13,6 @@ The largest step is --max-step (default 0.01, so that the cold background sleeps
 limiter wakes it ahead of the shock, as in SWIFT's set-up); results go to --out.
 """
 import argparse
-import csv
 import json
 import re
 import subprocess
@@ -45,15 +44,10 @@ def run_one(args, n):
     steps, wall, updates = int(run.group(1)), float(run.group(2)), float(run.group(3))
     pairs = float(sph.group(2)) + float(sph.group(3))
     cores = args.threads * args.ranks
-    # Task core time by kind, from the traced steps, scaled to all steps.
-    by_kind, traced = {}, 0
-    with open(out / "tasks" / "summary.csv") as f:
-        for row in csv.DictReader(f):
-            traced += 1
-            for kind in ("drift", "density", "ghost", "force", "limiter", "kick2", "statistics",
-                         "time_step", "kick1"):
-                by_kind[kind] = by_kind.get(kind, 0.0) + float(row.get(f"work_{kind}", 0.0))
-    scale = steps / max(traced, 1)
+    tasks = re.search(r"sph tasks \(core seconds\): density ([\d.e+-]+), ghost ([\d.e+-]+), "
+                      r"force ([\d.e+-]+), limiter ([\d.e+-]+)", text)
+    task_seconds = dict(zip(("density", "ghost", "force", "limiter"),
+                            (float(tasks.group(k)) for k in range(1, 5))))
     result = {
         "n": n, "particles": n ** 3, "threads": args.threads, "ranks": args.ranks,
         "end": args.end, "steps": steps, "wall_s": wall,
@@ -61,7 +55,8 @@ def run_one(args, n):
         "updates": updates, "updates_per_s_per_core": updates / wall / cores,
         "us_per_update_core": 1e6 * wall * cores / updates,
         "neighbour_pairs_per_s_per_core": pairs / wall / cores,
-        "task_core_s_estimated": {k: v * scale for k, v in by_kind.items()},
+        "task_core_s": task_seconds,
+        "density_us_per_loop": 1e6 * task_seconds["density"] / float(sph.group(1)),
         "peak_rss_mb": int(rss.group(1)) / 1024 if rss else None,
         "bytes_per_particle": int(rss.group(1)) * 1024 / n ** 3 if rss else None,
     }

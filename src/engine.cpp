@@ -156,6 +156,9 @@ void print_run_summary(const Simulation& simulation, int threads, double seconds
   unsigned long long mine[3] = {local.density_evaluations, local.density_pairs, local.force_pairs};
   unsigned long long all[3];
   MPI_Reduce(mine, all, 3, MPI_UNSIGNED_LONG_LONG, MPI_SUM, 0, MPI_COMM_WORLD);
+  std::array<double, 4> task_seconds{};
+  MPI_Reduce(simulation.sph_task_seconds().data(), task_seconds.data(), 4, MPI_DOUBLE, MPI_SUM, 0,
+             MPI_COMM_WORLD);
   if (rank != 0) return;
   const double cores = static_cast<double>(threads) * ranks;
   const double updates = static_cast<double>(simulation.updates());
@@ -167,6 +170,10 @@ void print_run_summary(const Simulation& simulation, int threads, double seconds
         "({:.4g} pairs per second per core)\n",
         all[0], static_cast<double>(all[1]), static_cast<double>(all[2]),
         static_cast<double>(all[1] + all[2]) / seconds / cores);
+  if (simulation.hydro() != nullptr)
+    fmt::print(
+        "sph tasks (core seconds): density {:.4g}, ghost {:.4g}, force {:.4g}, limiter {:.4g}\n",
+        task_seconds[0], task_seconds[1], task_seconds[2], task_seconds[3]);
 }
 }  // namespace
 

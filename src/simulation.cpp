@@ -110,6 +110,7 @@ void Simulation::rebuild() {
   const auto keys = sort_by_key(state_.particles, frame_);
   cells_ = build_cell_tree(state_.particles, keys, frame_, cell_max_particles_);
   const int n = state_.particles.total() == 0 ? 0 : static_cast<int>(cells_.top_level.size());
+  for (auto& seconds : cell_sph_seconds_) seconds.assign(n, 0.0);
   cell_totals_.assign(n, Totals{});
   cell_moved_.assign(n, 0.0);
   cell_active_.assign(n, 0);
@@ -143,6 +144,19 @@ bool Simulation::rebuild_due() const {
   return any != 0;
 }
 
+// The SPH tasks keep their core time per cell (written by the cell's own task), for the
+// benchmark figures of the run summary; a clock read costs ~25 ns against microseconds of work.
+template <typename Fn>
+tasks::TaskGraph::Body Simulation::timed_sph(int slot, int cell, Fn&& body) {
+  return [this, slot, cell, body = std::forward<Fn>(body)] {
+    const auto start = std::chrono::steady_clock::now();
+    const std::uint64_t n = body();
+    cell_sph_seconds_[slot][cell] +=
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    return n;
+  };
+}
+
 tasks::TaskGraph::Body Simulation::make_body(tasks::TaskKind kind, int cell) {
   using tasks::TaskKind;
   switch (kind) {
@@ -158,13 +172,13 @@ tasks::TaskGraph::Body Simulation::make_body(tasks::TaskKind kind, int cell) {
     case TaskKind::gravity:
       return [this, cell] { return gravity_cell(cell); };
     case TaskKind::density:
-      return [this, cell] { return density_cell(cell); };
+      return timed_sph(0, cell, [this, cell] { return density_cell(cell); });
     case TaskKind::ghost:
-      return [this, cell] { return ghost_cell(cell); };
+      return timed_sph(1, cell, [this, cell] { return ghost_cell(cell); });
     case TaskKind::force:
-      return [this, cell] { return force_cell(cell); };
+      return timed_sph(2, cell, [this, cell] { return force_cell(cell); });
     case TaskKind::limiter:
-      return [this, cell] { return limiter_cell(cell); };
+      return timed_sph(3, cell, [this, cell] { return limiter_cell(cell); });
     case TaskKind::kick2:
       return [this, cell] { return kick2_cell(cell); };
     case TaskKind::statistics:
@@ -463,6 +477,10 @@ StepReport Simulation::step_to(Tick tick, bool trace) {
     local.mass += t.mass;
     active += static_cast<long long>(cell_active_[c]);
     if (hydro_) {
+      for (int k = 0; k < 4; ++k) {
+        sph_task_seconds_[k] += cell_sph_seconds_[k][c];
+        cell_sph_seconds_[k][c] = 0.0;
+      }
       const HydroCellWork& w = hydro_->work(static_cast<int>(c));
       hydro_work_.density_evaluations += w.density_evaluations;
       hydro_work_.density_pairs += w.density_pairs;

@@ -2,6 +2,7 @@
 // The state of a run and its step: particles sorted into cells, the integer timeline, and the
 // task graph that advances them. One step = one run of the graph at the next tick where some
 // particle's step ends (or an output time falls).
+#include <array>
 #include <memory>
 #include <vector>
 
@@ -51,6 +52,8 @@ class Simulation {
   const HydroSolver* hydro() const { return hydro_ ? &*hydro_ : nullptr; }
   // SPH neighbour work summed over all steps so far (this rank).
   const HydroCellWork& hydro_work() const { return hydro_work_; }
+  // Core seconds spent in the SPH tasks, by kind (density, ghost, force, limiter; this rank).
+  const std::array<double, 4>& sph_task_seconds() const { return sph_task_seconds_; }
   // Particle updates (active particles summed over steps, all ranks).
   long long updates() const { return updates_; }
   long long steps() const { return steps_; }
@@ -59,6 +62,8 @@ class Simulation {
   void rebuild();
   bool rebuild_due() const;
   tasks::TaskGraph::Body make_body(tasks::TaskKind kind, int cell);
+  template <typename Fn>
+  tasks::TaskGraph::Body timed_sph(int slot, int cell, Fn&& body);
 
   // Work of one cell, run by its tasks.
   std::uint64_t drift_cell(int cell);
@@ -106,6 +111,8 @@ class Simulation {
   std::vector<std::uint64_t> cell_active_;
 
   HydroCellWork hydro_work_;
+  std::array<double, 4> sph_task_seconds_{};
+  std::array<std::vector<double>, 4> cell_sph_seconds_;  // per cell, this step
   long long updates_ = 0;
   Tick now_ = 0;
   Tick drifted_to_ = 0;
