@@ -1,4 +1,5 @@
-"""The same run gives byte-identical snapshots and statistics with 1 and 2 threads."""
+"""The same run gives byte-identical snapshots and statistics with 1 and 2 threads.
+Usage: determinism.py CONFIG[:key=value&...] ...  (configs/CONFIG.yaml with those overrides)"""
 import filecmp
 import sys
 from pathlib import Path
@@ -10,14 +11,18 @@ CONFIGS = sys.argv[1:] or ["plummer"]
 
 def main():
     base = workdir("determinism")
-    for name in CONFIGS:
+    for spec in CONFIGS:
+        name, _, overrides = spec.partition(":")
+        sets = []
+        for item in filter(None, overrides.split("&")):
+            sets += ["--set", item]
         dirs = []
         for threads in (1, 2):
-            cwd = base / f"{name}-{threads}"
+            cwd = base / f"{name}-{len(dirs)}-{threads}"
             cwd.mkdir()
             code, out, err = run(["run", SOURCE / "configs" / f"{name}.yaml", "--threads", threads,
                                   "--set", "output.directory=out", "--set",
-                                  "tasks.cell_max_particles=64"], cwd)
+                                  "tasks.cell_max_particles=64", *sets], cwd)
             check(code == 0, f"{name} with {threads} threads: {err}")
             dirs.append(cwd / "out")
         snapshots = sorted(p.name for p in dirs[0].glob("snapshot_*.hdf5"))
