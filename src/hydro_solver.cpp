@@ -1,5 +1,7 @@
 #include "stardag/hydro_solver.hpp"
 
+#include <thread>
+
 #include "stardag/physics/hydro/eos.hpp"
 #include "stardag/physics/hydro/limiter.hpp"
 #include "stardag/physics/hydro/timestep.hpp"
@@ -41,10 +43,46 @@ void HydroSolver::reset(const CellTree& cells, std::size_t gas_count) {
   for (std::size_t c = 0; c < cells.top_level.size(); ++c)
     leaf_of_node_[cells.top_level[c]] = static_cast<int>(c);
   nodes_.assign(cells.cells.size(), NodeBox{});
+  first_chunk_.assign(cells.top_level.size(), 0);
+  chunk_ranges_.clear();
+  for (std::size_t c = 0; c < cells.top_level.size(); ++c) {
+    first_chunk_[c] = static_cast<int>(chunk_ranges_.size());
+    const hydro::IndexRange range = gas_range(static_cast<int>(c));
+    for (std::size_t first = range.begin; first < range.end; first += kChunk)
+      chunk_ranges_.push_back({first, std::min(first + kChunk, range.end)});
+  }
+  chunk_claimed_ = std::make_unique<std::atomic<std::uint64_t>[]>(chunk_ranges_.size());
+  chunk_ready_ = std::make_unique<std::atomic<std::uint64_t>[]>(chunk_ranges_.size());
+  for (std::size_t k = 0; k < chunk_ranges_.size(); ++k) {
+    chunk_claimed_[k].store(0);
+    chunk_ready_[k].store(0);
+  }
   begin_step();
 }
 
+void HydroSolver::ensure_force_inputs(int chunk, const ParticleStore& gas) {
+  std::atomic<std::uint64_t>& ready = chunk_ready_[chunk];
+  if (ready.load(std::memory_order_acquire) == epoch_) return;
+  std::uint64_t claimed = chunk_claimed_[chunk].load(std::memory_order_relaxed);
+  if (claimed != epoch_ &&
+      chunk_claimed_[chunk].compare_exchange_strong(claimed, epoch_, std::memory_order_acq_rel)) {
+    const hydro::IndexRange range = chunk_ranges_[chunk];
+    hydro::prepare_force_inputs(
+        range, predicted_entropies_, gas.real(Field::density), gas.real(Field::smoothing_length),
+        gas.real(Field::grad_h_factor), gas.real(Field::velocity_divergence),
+        gas.real(Field::velocity_curl), gamma_, {{}, pressure_terms_, sound_speeds_, balsara_});
+    if (!balsara_switch_)
+      std::fill(balsara_.begin() + static_cast<std::ptrdiff_t>(range.begin),
+                balsara_.begin() + static_cast<std::ptrdiff_t>(range.end), 1.0);
+    ready.store(epoch_, std::memory_order_release);
+    return;
+  }
+  // Another task is making them (a chunk of 32 particles: a microsecond).
+  while (ready.load(std::memory_order_acquire) != epoch_) std::this_thread::yield();
+}
+
 void HydroSolver::begin_step() {
+  ++epoch_;
   boxes_ready_.store(false, std::memory_order_relaxed);
   reach_ready_.store(false, std::memory_order_relaxed);
 }
@@ -133,9 +171,11 @@ double reach2(double radius, double h_max, bool with_reach) {
 }  // namespace
 
 void HydroSolver::gather(int cell, double radius, bool with_reach,
-                         std::vector<hydro::CandidateCell>& out, std::vector<int>* cells) const {
+                         std::vector<hydro::CandidateCell>& out, std::vector<int>* cells,
+                         std::vector<int>* chunk_ids) const {
   out.clear();
   if (cells) cells->clear();
+  if (chunk_ids) chunk_ids->clear();
   const CellState& self = cell_state_[cell];
   const hydro::MinimumImage image(box_);
   // Depth first through the cell tree, children in key order: the leaves come out in
@@ -154,10 +194,13 @@ void HydroSolver::gather(int cell, double radius, bool with_reach,
         reach2(radius, node.h_max, with_reach))
       continue;
     if (const int leaf = leaf_of_node_[n]; leaf >= 0) {
-      for (const hydro::CandidateCell& chunk : cell_state_[leaf].chunks)
-        if (box_gap2(chunk, self.centre, self.half_width, image) <
-            reach2(radius, chunk.h_max, with_reach))
-          out.push_back(chunk);
+      const auto& chunks = cell_state_[leaf].chunks;
+      for (std::size_t k = 0; k < chunks.size(); ++k)
+        if (box_gap2(chunks[k], self.centre, self.half_width, image) <
+            reach2(radius, chunks[k].h_max, with_reach)) {
+          out.push_back(chunks[k]);
+          if (chunk_ids) chunk_ids->push_back(first_chunk_[leaf] + static_cast<int>(k));
+        }
       if (cells) cells->push_back(leaf);
       continue;
     }
@@ -265,12 +308,6 @@ std::uint64_t HydroSolver::ghost_cell(int cell, ParticleStore& gas, bool initial
     }
   }
   const auto h = gas.real(Field::smoothing_length);
-  hydro::prepare_force_inputs(range, predicted_entropies_, rho, h, gas.real(Field::grad_h_factor),
-                              gas.real(Field::velocity_divergence), gas.real(Field::velocity_curl),
-                              gamma_, {{}, pressure_terms_, sound_speeds_, balsara_});
-  if (!balsara_switch_)
-    std::fill(balsara_.begin() + static_cast<std::ptrdiff_t>(range.begin),
-              balsara_.begin() + static_cast<std::ptrdiff_t>(range.end), 1.0);
   double h_max = 0.0;
   for (hydro::CandidateCell& chunk : state.chunks) {
     chunk.h_max = 0.0;

@@ -19,15 +19,18 @@ constexpr TaskKindInfo kTaskKinds[] = {
      "SPH density loop of the cell's active gas at the predicted smoothing lengths", 3, false,
      kTimeBins | kDensities, kNeighbourGas, kDensities},
     {TaskKind::ghost, "ghost",
-     "smoothing-length iteration of the particles density left unconverged; pressures, sound "
-     "speeds and Balsara factors of the cell's gas",
+     "smoothing-length iteration of the particles density left unconverged; the cell's "
+     "largest smoothing length",
      4, false, kTimeBins | kDensities | kEntropies | kPredictedEntropies | kInternalEnergy,
-     kNeighbourGas, kDensities | kForceInputs | kCellReach | kEntropies | kPredictedEntropies},
+     kNeighbourGas, kDensities | kCellReach | kEntropies | kPredictedEntropies},
     {TaskKind::ghosted, "ghosted", "hub: all cells' densities and force inputs are final", 5, true,
      0, 0, 0},
     {TaskKind::force, "force",
-     "SPH accelerations, entropy rates and signal velocities of the cell's active gas", 6, false,
-     kTimeBins, kNeighbourGas | kDensities | kForceInputs | kCellReach, kHydroForces},
+     "SPH accelerations, entropy rates and signal velocities of the cell's active gas (the "
+     "pressures and sound speeds of the neighbour chunks are made once per step by the first "
+     "force task that needs them)",
+     6, false, kTimeBins, kNeighbourGas | kDensities | kPredictedEntropies | kCellReach,
+     kHydroForces},
     {TaskKind::gravity_tree, "gravity_tree",
      "gravity trees of the cell's particles (one per species) with their multipoles", 7, false,
      kPositions, 0, kCellTrees},

@@ -12,6 +12,7 @@
 #include <cmath>
 #include <cstdint>
 #include <limits>
+#include <memory>
 #include <mutex>
 #include <vector>
 
@@ -106,8 +107,13 @@ class HydroSolver {
   // `with_reach`) of the box of `cell`: the candidates of the SPH loops (and the cell numbers
   // in `cells`).
   void gather(int cell, double radius, bool with_reach,
-              std::vector<physics::hydro::CandidateCell>& out,
-              std::vector<int>* cells = nullptr) const;
+              std::vector<physics::hydro::CandidateCell>& out, std::vector<int>* cells = nullptr,
+              std::vector<int>* chunk_ids = nullptr) const;
+  // The pressures, sound speeds and Balsara factors of a chunk (global chunk number), made
+  // by whichever force task first needs them this step: a pure function of the chunk's final
+  // densities and predicted entropies, so the result is the same whoever computes it, and
+  // only chunks near active gas pay for it.
+  void ensure_force_inputs(int chunk, const ParticleStore& gas);
   // Those of `from` within reach of the box of `target` (a chunk of targets).
   void filter(const physics::hydro::CandidateCell& target, double radius, bool with_reach,
               const std::vector<physics::hydro::CandidateCell>& from,
@@ -130,6 +136,10 @@ class HydroSolver {
   const CellTree* cells_ = nullptr;
   std::vector<CellState> cell_state_;
   std::vector<int> leaf_of_node_;  // top-level cell of a tree node, -1 for inner nodes
+  std::vector<int> first_chunk_;   // per cell: the global number of its first chunk
+  std::vector<physics::hydro::IndexRange> chunk_ranges_;
+  std::unique_ptr<std::atomic<std::uint64_t>[]> chunk_claimed_, chunk_ready_;  // step epochs
+  std::uint64_t epoch_ = 0;
   std::vector<NodeBox> nodes_;
   std::atomic<bool> boxes_ready_{false}, reach_ready_{false};
   std::mutex nodes_mutex_;
@@ -252,7 +262,9 @@ std::uint64_t HydroSolver::force_cell(int cell, ParticleStore& gas, Active&& act
     if (active(i)) radius = std::max(radius, h[i]);
   ensure_reach();
   std::vector<physics::hydro::CandidateCell> near, candidates;
-  gather(cell, radius, true, near);
+  std::vector<int> chunk_ids;
+  gather(cell, radius, true, near, nullptr, &chunk_ids);
+  for (const int chunk : chunk_ids) ensure_force_inputs(chunk, gas);
   const physics::hydro::ForceParticles particles{gas.real(Field::coordinates),
                                                  predicted_velocities_,
                                                  gas.real(Field::masses),

@@ -14,7 +14,7 @@ enum class TaskKind : int {
   drift,         // positions of a cell to the current time, gas predictions
   drifted,       // hub: every cell has drifted
   density,       // SPH density loop of the cell's active gas at the predicted h
-  ghost,         // smoothing-length iteration of what density left unconverged; force inputs
+  ghost,         // smoothing-length iteration of what density left unconverged
   ghosted,       // hub: every cell's densities are final
   force,         // SPH accelerations and entropy rates of the cell's active gas
   gravity_tree,  // the gravity trees of a cell's particles, with multipoles
@@ -45,7 +45,6 @@ enum DataItem : std::uint32_t {
   kDensities = 1u << 9,            // rho, h, grad-h factor, div v, curl v (predicted when inactive)
   kCellBoxes = 1u << 10,           // the box around a cell's gas at its drifted positions
   kCellReach = 1u << 11,           // the largest smoothing length of a cell's gas
-  kForceInputs = 1u << 12,         // pressure terms, sound speeds, Balsara factors
   kHydroForces = 1u << 13,         // SPH accelerations, dA/dt, signal velocities
   kEntropies = 1u << 14,           // entropies A
   kWakeUps = 1u << 15,             // the bins the limiter imposes on a cell's gas
