@@ -51,13 +51,15 @@ void HydroSolver::reset(const CellTree& cells, std::size_t gas_count) {
     for (std::size_t first = range.begin; first < range.end; first += kChunk)
       chunk_ranges_.push_back({first, std::min(first + kChunk, range.end)});
   }
+  chunk_changed_.assign(chunk_ranges_.size(), 1);
+  chunk_min_bin_.assign(chunk_ranges_.size(), 0);
   chunk_claimed_ = std::make_unique<std::atomic<std::uint64_t>[]>(chunk_ranges_.size());
   chunk_ready_ = std::make_unique<std::atomic<std::uint64_t>[]>(chunk_ranges_.size());
   for (std::size_t k = 0; k < chunk_ranges_.size(); ++k) {
     chunk_claimed_[k].store(0);
     chunk_ready_[k].store(0);
   }
-  begin_step();
+  begin_step(now_);
 }
 
 void HydroSolver::ensure_force_inputs(int chunk, const ParticleStore& gas) {
@@ -81,7 +83,8 @@ void HydroSolver::ensure_force_inputs(int chunk, const ParticleStore& gas) {
   while (ready.load(std::memory_order_acquire) != epoch_) std::this_thread::yield();
 }
 
-void HydroSolver::begin_step() {
+void HydroSolver::begin_step(Tick now) {
+  now_ = now;
   ++epoch_;
   boxes_ready_.store(false, std::memory_order_relaxed);
   reach_ready_.store(false, std::memory_order_relaxed);
@@ -211,21 +214,36 @@ void HydroSolver::gather(int cell, double radius, bool with_reach,
 
 void HydroSolver::filter(const hydro::CandidateCell& target, double radius, bool with_reach,
                          const std::vector<hydro::CandidateCell>& from,
-                         std::vector<hydro::CandidateCell>& out) const {
+                         std::vector<hydro::CandidateCell>& out, const std::vector<int>* from_ids,
+                         std::vector<int>* out_ids) const {
   out.clear();
+  if (out_ids) out_ids->clear();
   const hydro::MinimumImage image(box_);
-  for (const hydro::CandidateCell& chunk : from)
-    if (box_gap2(chunk, target.centre, target.half_width, image) <
-        reach2(radius, chunk.h_max, with_reach))
-      out.push_back(chunk);
+  for (std::size_t k = 0; k < from.size(); ++k)
+    if (box_gap2(from[k], target.centre, target.half_width, image) <
+        reach2(radius, from[k].h_max, with_reach)) {
+      out.push_back(from[k]);
+      if (out_ids) out_ids->push_back((*from_ids)[k]);
+    }
 }
 
 void HydroSolver::note_bins(int cell, const ParticleStore& gas) {
-  const hydro::IndexRange range = gas_range(cell);
   const auto bins = gas.integer(Field::time_bin);
-  std::int64_t lowest = std::numeric_limits<std::int64_t>::max();
-  for (std::size_t i = range.begin; i < range.end; ++i) lowest = std::min(lowest, bins[i]);
+  const auto begins = gas.integer(Field::step_begin);
   CellState& state = cell_state_[cell];
+  std::int64_t lowest = std::numeric_limits<std::int64_t>::max();
+  for (std::size_t k = 0; k < state.chunks.size(); ++k) {
+    const hydro::IndexRange chunk = state.chunks[k].range;
+    std::int64_t chunk_lowest = std::numeric_limits<std::int64_t>::max();
+    bool changed = state.woken;  // the last step's wake-ups: somewhere in the cell
+    for (std::size_t i = chunk.begin; i < chunk.end; ++i) {
+      chunk_lowest = std::min(chunk_lowest, bins[i]);
+      changed = changed || begins[i] == now_;  // a new step began now
+    }
+    lowest = std::min(lowest, chunk_lowest);
+    chunk_changed_[first_chunk_[cell] + static_cast<int>(k)] = changed;
+    chunk_min_bin_[first_chunk_[cell] + static_cast<int>(k)] = chunk_lowest;
+  }
   state.min_bin = lowest;
   state.bins_changed = state.active_gas > 0 || state.woken;
 }
@@ -325,42 +343,50 @@ std::uint64_t HydroSolver::limiter_cell(int cell, const ParticleStore& gas) {
   for (std::size_t i = range.begin; i < range.end; ++i) wake_bins_[i] = -1;
   if (range.size() == 0) return 0;
   const auto bins = gas.integer(Field::time_bin);
-  std::int64_t highest = 0;
-  for (std::size_t i = range.begin; i < range.end; ++i) highest = std::max(highest, bins[i]);
+  const auto begins = gas.integer(Field::step_begin);
   ensure_reach();
-  std::vector<hydro::CandidateCell> near, candidates;
-  std::vector<int> gathered;
-  gather(cell, state.h_max, true, near, &gathered);
-  // Nothing to limit unless some neighbour cell whose bins changed this step runs more than
-  // the margin faster: against the others the limit was met when they last changed.
-  // A cell whose own bins changed is checked against every neighbour cell.
-  std::int64_t lowest = std::numeric_limits<std::int64_t>::max();
-  for (const int d : gathered)
-    if (state.bins_changed || cell_state_[d].bins_changed)
-      lowest = std::min(lowest, cell_state_[d].min_bin);
-  if (lowest == std::numeric_limits<std::int64_t>::max()) return 0;
-  if (hydro::limit_time_bin(static_cast<int>(highest), static_cast<int>(lowest)) >= highest)
-    return 0;
+  std::vector<hydro::CandidateCell> near, changed, candidates;
+  std::vector<int> ids;
+  gather(cell, state.h_max, true, near, nullptr, &ids);
+  // The limit was met against every neighbour when its bin last changed; so a particle whose
+  // own step did not begin now needs checking only against the chunks whose bins changed
+  // this step, and nothing at all if no neighbour there runs more than the margin faster.
+  std::int64_t lowest_all = std::numeric_limits<std::int64_t>::max();
+  std::int64_t lowest_changed = lowest_all;
+  for (std::size_t k = 0; k < near.size(); ++k) {
+    lowest_all = std::min(lowest_all, chunk_min_bin_[ids[k]]);
+    if (chunk_changed_[ids[k]]) {
+      changed.push_back(near[k]);
+      lowest_changed = std::min(lowest_changed, chunk_min_bin_[ids[k]]);
+    }
+  }
+  const auto limited = [](std::int64_t bin, std::int64_t lowest) {
+    return lowest != std::numeric_limits<std::int64_t>::max() &&
+           hydro::limit_time_bin(static_cast<int>(bin), static_cast<int>(lowest)) < bin;
+  };
   const hydro::LimiterParticles particles{gas.real(Field::coordinates),
                                           gas.real(Field::smoothing_length), bins};
-  const auto limited = [&](std::int64_t bin) {
-    return hydro::limit_time_bin(static_cast<int>(bin), static_cast<int>(lowest)) < bin;
-  };
-  for (const hydro::CandidateCell& chunk : state.chunks) {
-    std::int64_t chunk_highest = 0;
-    for (std::size_t i = chunk.range.begin; i < chunk.range.end; ++i)
-      chunk_highest = std::max(chunk_highest, bins[i]);
-    if (!limited(chunk_highest)) continue;
-    filter(chunk, chunk.h_max, true, near, candidates);
+  std::uint64_t checked = 0;
+  for (std::size_t k = 0; k < state.chunks.size(); ++k) {
+    const hydro::CandidateCell& chunk = state.chunks[k];
+    bool any = false;
+    for (std::size_t i = chunk.range.begin; i < chunk.range.end && !any; ++i)
+      any = limited(bins[i], begins[i] == now_ ? lowest_all : lowest_changed);
+    if (!any) continue;
+    const bool own_changed = chunk_changed_[first_chunk_[cell] + static_cast<int>(k)];
+    filter(chunk, chunk.h_max, true, own_changed ? near : changed, candidates);
     for (std::size_t i = chunk.range.begin; i < chunk.range.end; ++i) {
-      // Within the margin of the fastest cell nearby: no neighbour can limit it.
-      if (!limited(bins[i])) continue;
+      const bool renewed = begins[i] == now_;
+      if (!limited(bins[i], renewed ? lowest_all : lowest_changed)) continue;
+      // A particle that did not renew its step, in a chunk that did, is checked against all
+      // neighbours too: conservative, and the chunk filter above is shared.
       const int neighbours_lowest = hydro::min_neighbour_bin(particles, i, candidates, box_);
       const int allowed = hydro::limit_time_bin(static_cast<int>(bins[i]), neighbours_lowest);
       if (allowed < bins[i]) wake_bins_[i] = allowed;
+      ++checked;
     }
   }
-  return range.size();
+  return checked;
 }
 
 }  // namespace stardag

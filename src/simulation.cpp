@@ -454,7 +454,7 @@ StepReport Simulation::step_to(Tick tick, bool trace) {
     MPI_Comm_rank(MPI_COMM_WORLD, &rank);
     profiler_.begin_step(steps_, threads_, rank);
   }
-  if (hydro_) hydro_->begin_step();
+  if (hydro_) hydro_->begin_step(now_);
   graph_->run();
   if (trace) last_trace_ = profiler_.end_step();
   drifted_to_ = now_;

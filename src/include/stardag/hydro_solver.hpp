@@ -23,6 +23,7 @@
 #include "stardag/physics/hydro/force.hpp"
 #include "stardag/physics/hydro/neighbours.hpp"
 #include "stardag/physics/hydro/smoothing_length.hpp"
+#include "stardag/timeline.hpp"
 
 namespace stardag {
 
@@ -45,8 +46,9 @@ class HydroSolver {
 
   // After a rebuild: storage for the new cells and gas order.
   void reset(const CellTree& cells, std::size_t gas_count);
-  // Before each step's graph runs: the boxes of the cell tree are to be made anew.
-  void begin_step();
+  // Before each step's graph runs (to tick `now`): the boxes of the cell tree and the force
+  // inputs are to be made anew.
+  void begin_step(Tick now);
 
   // Task bodies; `active(i)` says whether gas particle i's step ends now, `lag(i)` is the
   // time from the middle of its step to now (what velocities and entropies are predicted
@@ -115,9 +117,12 @@ class HydroSolver {
   // only chunks near active gas pay for it.
   void ensure_force_inputs(int chunk, const ParticleStore& gas);
   // Those of `from` within reach of the box of `target` (a chunk of targets).
+  // With `from_ids`, the chunk numbers of those kept go to `out_ids`.
   void filter(const physics::hydro::CandidateCell& target, double radius, bool with_reach,
               const std::vector<physics::hydro::CandidateCell>& from,
-              std::vector<physics::hydro::CandidateCell>& out) const;
+              std::vector<physics::hydro::CandidateCell>& out,
+              const std::vector<int>* from_ids = nullptr,
+              std::vector<int>* out_ids = nullptr) const;
   physics::hydro::DensityParticles density_particles(const ParticleStore& gas) const;
   void store_density(ParticleStore& gas, std::size_t i, double h,
                      const physics::hydro::DensitySums& sums) const;
@@ -140,6 +145,10 @@ class HydroSolver {
   std::vector<physics::hydro::IndexRange> chunk_ranges_;
   std::unique_ptr<std::atomic<std::uint64_t>[]> chunk_claimed_, chunk_ready_;  // step epochs
   std::uint64_t epoch_ = 0;
+  Tick now_ = 0;
+  // Per chunk, after time_step: whether a bin in it changed this step, and its smallest bin.
+  std::vector<std::uint8_t> chunk_changed_;
+  std::vector<std::int64_t> chunk_min_bin_;
   std::vector<NodeBox> nodes_;
   std::atomic<bool> boxes_ready_{false}, reach_ready_{false};
   std::mutex nodes_mutex_;
