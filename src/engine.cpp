@@ -266,6 +266,7 @@ void run(const RunOptions& options) {
           std::copy(from.begin(), from.end(), first.particles[s].real(f).begin());
         }
       snapshots.write(first);
+      first = Snapshot{};  // a whole copy of the particles: not kept for the run
       first_written = true;
     }
     if (statistics)
