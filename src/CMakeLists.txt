@@ -20,6 +20,7 @@ add_library(stardag_engine
   trace_output.cpp
   gravity_solver.cpp
   hydro_solver.cpp
+  domain.cpp
   cli.cpp
   ics/generators.cpp
   ics/uniform.cpp

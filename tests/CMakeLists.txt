@@ -41,6 +41,9 @@ foreach(ranks 2 3)
   add_test(NAME mpi.hdf5_io.np${ranks}
     COMMAND ${STARDAG_MPIEXEC} -np ${ranks} $<TARGET_FILE:test_hdf5_io>)
   set_tests_properties(mpi.hdf5_io.np${ranks} PROPERTIES TIMEOUT 120 LABELS mpi)
+  add_test(NAME mpi.domain.np${ranks}
+    COMMAND ${STARDAG_MPIEXEC} -np ${ranks} $<TARGET_FILE:test_domain>)
+  set_tests_properties(mpi.domain.np${ranks} PROPERTIES TIMEOUT 120 LABELS mpi)
 endforeach()
 
 # End-to-end tests drive build/bin/stardag like a user does.
