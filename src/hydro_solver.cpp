@@ -38,6 +38,8 @@ void HydroSolver::reset(const CellTree& cells, std::size_t gas_count) {
   pressure_terms_.assign(gas_count, 0.0);
   sound_speeds_.assign(gas_count, 0.0);
   balsara_.assign(gas_count, 0.0);
+  start_bins_.assign(gas_count, hydro::kNoNeighbourBin);
+  force_min_bins_.assign(gas_count, hydro::kNoNeighbourBin);
   wake_bins_.assign(gas_count, -1);
   leaf_of_node_.assign(cells.cells.size(), -1);
   for (std::size_t c = 0; c < cells.top_level.size(); ++c)
@@ -348,13 +350,11 @@ std::uint64_t HydroSolver::limiter_cell(int cell, const ParticleStore& gas) {
   std::vector<hydro::CandidateCell> near, changed, candidates;
   std::vector<int> ids;
   gather(cell, state.h_max, true, near, nullptr, &ids);
-  // The limit was met against every neighbour when its bin last changed; so a particle whose
-  // own step did not begin now needs checking only against the chunks whose bins changed
-  // this step, and nothing at all if no neighbour there runs more than the margin faster.
-  std::int64_t lowest_all = std::numeric_limits<std::int64_t>::max();
-  std::int64_t lowest_changed = lowest_all;
+  // The limit was met against every neighbour when its bin last changed; so a particle needs
+  // checking only against the chunks whose bins changed this step, and nothing at all if no
+  // neighbour there runs more than the margin faster.
+  std::int64_t lowest_changed = std::numeric_limits<std::int64_t>::max();
   for (std::size_t k = 0; k < near.size(); ++k) {
-    lowest_all = std::min(lowest_all, chunk_min_bin_[ids[k]]);
     if (chunk_changed_[ids[k]]) {
       changed.push_back(near[k]);
       lowest_changed = std::min(lowest_changed, chunk_min_bin_[ids[k]]);
@@ -366,22 +366,27 @@ std::uint64_t HydroSolver::limiter_cell(int cell, const ParticleStore& gas) {
   };
   const hydro::LimiterParticles particles{gas.real(Field::coordinates),
                                           gas.real(Field::smoothing_length), bins};
+  // A particle that renewed its step got, from its force loop, the smallest bin among its
+  // neighbours as they stood at the start of the step (right for all that did not change
+  // since); against the chunks that changed it is checked here, like everyone else.
+  const auto lowest_for = [&](std::size_t i) {
+    return begins[i] == now_ && force_min_bins_[i] != hydro::kNoNeighbourBin
+               ? std::min<std::int64_t>(lowest_changed, force_min_bins_[i])
+               : lowest_changed;
+  };
   std::uint64_t checked = 0;
   for (std::size_t k = 0; k < state.chunks.size(); ++k) {
     const hydro::CandidateCell& chunk = state.chunks[k];
     bool any = false;
     for (std::size_t i = chunk.range.begin; i < chunk.range.end && !any; ++i)
-      any = limited(bins[i], begins[i] == now_ ? lowest_all : lowest_changed);
+      any = limited(bins[i], lowest_for(i));
     if (!any) continue;
-    const bool own_changed = chunk_changed_[first_chunk_[cell] + static_cast<int>(k)];
-    filter(chunk, chunk.h_max, true, own_changed ? near : changed, candidates);
+    filter(chunk, chunk.h_max, true, changed, candidates);
     for (std::size_t i = chunk.range.begin; i < chunk.range.end; ++i) {
-      const bool renewed = begins[i] == now_;
-      if (!limited(bins[i], renewed ? lowest_all : lowest_changed)) continue;
-      // A particle that did not renew its step, in a chunk that did, is checked against all
-      // neighbours too: conservative, and the chunk filter above is shared.
-      const int neighbours_lowest = hydro::min_neighbour_bin(particles, i, candidates, box_);
-      const int allowed = hydro::limit_time_bin(static_cast<int>(bins[i]), neighbours_lowest);
+      if (!limited(bins[i], lowest_for(i))) continue;
+      int lowest = hydro::min_neighbour_bin(particles, i, candidates, box_);
+      if (begins[i] == now_) lowest = std::min<int>(lowest, force_min_bins_[i]);
+      const int allowed = hydro::limit_time_bin(static_cast<int>(bins[i]), lowest);
       if (allowed < bins[i]) wake_bins_[i] = allowed;
       ++checked;
     }

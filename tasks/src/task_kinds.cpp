@@ -13,7 +13,8 @@ constexpr TaskKindInfo kTaskKinds[] = {
      "drift the cell's particles to the current time; predict the gas's velocities, "
      "entropies, densities and smoothing lengths",
      1, false, kVelocities | kAccelerations | kTimeBins | kEntropies | kHydroForces | kDensities, 0,
-     kPositions | kPredictedVelocities | kPredictedEntropies | kDensities | kCellBoxes},
+     kPositions | kPredictedVelocities | kPredictedEntropies | kDensities | kCellBoxes |
+         kStartBins},
     {TaskKind::drifted, "drifted", "hub: all cells have drifted", 2, true, 0, 0, 0},
     {TaskKind::density, "density",
      "SPH density loop of the cell's active gas at the predicted smoothing lengths", 3, false,
@@ -29,8 +30,8 @@ constexpr TaskKindInfo kTaskKinds[] = {
      "SPH accelerations, entropy rates and signal velocities of the cell's active gas (the "
      "pressures and sound speeds of the neighbour chunks are made once per step by the first "
      "force task that needs them)",
-     6, false, kTimeBins, kNeighbourGas | kDensities | kPredictedEntropies | kCellReach,
-     kHydroForces},
+     6, false, kTimeBins,
+     kNeighbourGas | kDensities | kPredictedEntropies | kCellReach | kStartBins, kHydroForces},
     {TaskKind::gravity_tree, "gravity_tree",
      "gravity trees of the cell's particles (one per species) with their multipoles", 7, false,
      kPositions, 0, kCellTrees},
@@ -57,7 +58,8 @@ constexpr TaskKindInfo kTaskKinds[] = {
     {TaskKind::limiter, "limiter",
      "time-bin limiter: gas whose bin exceeds its neighbours' smallest by more than 2 gets a "
      "shorter step (sleeping particles are woken)",
-     14, false, kTimeBins, kPositions | kDensities | kTimeBins | kCellBoxes | kCellReach, kWakeUps},
+     14, false, kTimeBins | kHydroForces,
+     kPositions | kDensities | kTimeBins | kCellBoxes | kCellReach, kWakeUps},
     {TaskKind::limited, "limited", "hub: all limiters have read the time bins", 15, true, 0, 0, 0},
     {TaskKind::kick1, "kick1",
      "opening half kick of the cell's active particles; the limiter's wake-ups", 16, false,

@@ -158,6 +158,9 @@ class HydroSolver {
   std::vector<double> predicted_entropies_;
   std::vector<double> pressure_terms_, sound_speeds_, balsara_;
   std::vector<int> wake_bins_;
+  // Bins as at the start of the step (copied by drift; none for a particle without a step),
+  // which the force loop reads while time_step renews them, and its smallest neighbour bin.
+  std::vector<physics::hydro::TimeBin> start_bins_, force_min_bins_;
 };
 
 template <typename Lag>
@@ -174,6 +177,7 @@ void HydroSolver::predict_cell(int cell, ParticleStore& gas, double drift_dt, La
   const auto entropy = gas.real(Field::entropy);
   const auto entropy_rate = gas.real(Field::entropy_rate);
   const auto div_v = gas.real(Field::velocity_divergence);
+  const auto bins = gas.integer(Field::time_bin);
   auto rho = gas.real(Field::density);
   auto h = gas.real(Field::smoothing_length);
   constexpr double kHuge = std::numeric_limits<double>::max();
@@ -190,6 +194,8 @@ void HydroSolver::predict_cell(int cell, ParticleStore& gas, double drift_dt, La
         hi[k] = std::max(hi[k], pos[3 * i + k]);
       }
       predicted_entropies_[i] = entropy[i] + entropy_rate[i] * dt;
+      start_bins_[i] = bins[i] < 0 ? physics::hydro::kNoNeighbourBin
+                                   : static_cast<physics::hydro::TimeBin>(bins[i]);
       if (drift_dt != 0.0) {  // Gadget-2's prediction, exact to first order in div v dt
         rho[i] = physics::hydro::predict_density(rho[i], div_v[i], drift_dt);
         h[i] = physics::hydro::predict_smoothing_length(h[i], div_v[i], drift_dt);
@@ -282,7 +288,7 @@ std::uint64_t HydroSolver::force_cell(int cell, ParticleStore& gas, Active&& act
                                                  pressure_terms_,
                                                  sound_speeds_,
                                                  balsara_,
-                                                 {}};
+                                                 start_bins_};
   auto acceleration = gas.real(Field::hydro_acceleration);
   auto entropy_rate = gas.real(Field::entropy_rate);
   auto signal_velocity = gas.real(Field::max_signal_velocity);
@@ -300,6 +306,7 @@ std::uint64_t HydroSolver::force_cell(int cell, ParticleStore& gas, Active&& act
       for (int k = 0; k < 3; ++k) acceleration[3 * i + k] = f.acceleration[k];
       entropy_rate[i] = f.entropy_rate;
       signal_velocity[i] = f.max_signal_velocity;
+      force_min_bins_[i] = static_cast<physics::hydro::TimeBin>(f.min_neighbour_bin);
       pairs += static_cast<std::uint64_t>(f.neighbours);
       ++targets;
     }

@@ -45,6 +45,7 @@ enum DataItem : std::uint32_t {
   kDensities = 1u << 9,            // rho, h, grad-h factor, div v, curl v (predicted when inactive)
   kCellBoxes = 1u << 10,           // the box around a cell's gas at its drifted positions
   kCellReach = 1u << 11,           // the largest smoothing length of a cell's gas
+  kStartBins = 1u << 12,           // the gas's time bins as at the start of the step
   kHydroForces = 1u << 13,         // SPH accelerations, dA/dt, signal velocities
   kEntropies = 1u << 14,           // entropies A
   kWakeUps = 1u << 15,             // the bins the limiter imposes on a cell's gas
