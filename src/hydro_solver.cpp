@@ -90,6 +90,26 @@ void HydroSolver::begin_step(Tick now) {
   ++epoch_;
   boxes_ready_.store(false, std::memory_order_relaxed);
   reach_ready_.store(false, std::memory_order_relaxed);
+  changed_ready_.store(false, std::memory_order_relaxed);
+}
+
+void HydroSolver::ensure_changed() {
+  ensure_reach();
+  if (changed_ready_.load(std::memory_order_acquire)) return;
+  std::lock_guard<std::mutex> lock(nodes_mutex_);
+  if (changed_ready_.load(std::memory_order_relaxed)) return;
+  for (NodeBox& node : nodes_) node.changed = false;
+  for (std::size_t n = nodes_.size(); n-- > 0;) {
+    NodeBox& node = nodes_[n];
+    if (const int leaf = leaf_of_node_[n]; leaf >= 0) {
+      const int first = first_chunk_[leaf];
+      for (std::size_t k = 0; k < cell_state_[leaf].chunks.size(); ++k)
+        node.changed = node.changed || chunk_changed_[first + static_cast<int>(k)];
+    }
+    if (const int parent = cells_->cells[n].parent; parent >= 0 && node.changed)
+      nodes_[parent].changed = true;
+  }
+  changed_ready_.store(true, std::memory_order_release);
 }
 
 void HydroSolver::ensure_boxes() {
@@ -177,7 +197,7 @@ double reach2(double radius, double h_max, bool with_reach) {
 
 void HydroSolver::gather(int cell, double radius, bool with_reach,
                          std::vector<hydro::CandidateCell>& out, std::vector<int>* cells,
-                         std::vector<int>* chunk_ids) const {
+                         std::vector<int>* chunk_ids, bool only_changed) const {
   out.clear();
   if (cells) cells->clear();
   if (chunk_ids) chunk_ids->clear();
@@ -191,7 +211,7 @@ void HydroSolver::gather(int cell, double radius, bool with_reach,
   while (top > 0) {
     const int n = stack[--top];
     const NodeBox& node = nodes_[n];
-    if (!node.has_gas) continue;
+    if (!node.has_gas || (only_changed && !node.changed)) continue;
     hydro::CandidateCell bounds;
     bounds.centre = node.centre;
     bounds.half_width = node.half_width;
@@ -201,8 +221,9 @@ void HydroSolver::gather(int cell, double radius, bool with_reach,
     if (const int leaf = leaf_of_node_[n]; leaf >= 0) {
       const auto& chunks = cell_state_[leaf].chunks;
       for (std::size_t k = 0; k < chunks.size(); ++k)
-        if (box_gap2(chunks[k], self.centre, self.half_width, image) <
-            reach2(radius, chunks[k].h_max, with_reach)) {
+        if ((!only_changed || chunk_changed_[first_chunk_[leaf] + static_cast<int>(k)]) &&
+            box_gap2(chunks[k], self.centre, self.half_width, image) <
+                reach2(radius, chunks[k].h_max, with_reach)) {
           out.push_back(chunks[k]);
           if (chunk_ids) chunk_ids->push_back(first_chunk_[leaf] + static_cast<int>(k));
         }
@@ -346,20 +367,16 @@ std::uint64_t HydroSolver::limiter_cell(int cell, const ParticleStore& gas) {
   if (range.size() == 0) return 0;
   const auto bins = gas.integer(Field::time_bin);
   const auto begins = gas.integer(Field::step_begin);
-  ensure_reach();
-  std::vector<hydro::CandidateCell> near, changed, candidates;
+  ensure_changed();
+  std::vector<hydro::CandidateCell> changed, candidates;
   std::vector<int> ids;
-  gather(cell, state.h_max, true, near, nullptr, &ids);
+  gather(cell, state.h_max, true, changed, nullptr, &ids, true);
+  if (changed.empty()) return 0;
   // The limit was met against every neighbour when its bin last changed; so a particle needs
   // checking only against the chunks whose bins changed this step, and nothing at all if no
   // neighbour there runs more than the margin faster.
   std::int64_t lowest_changed = std::numeric_limits<std::int64_t>::max();
-  for (std::size_t k = 0; k < near.size(); ++k) {
-    if (chunk_changed_[ids[k]]) {
-      changed.push_back(near[k]);
-      lowest_changed = std::min(lowest_changed, chunk_min_bin_[ids[k]]);
-    }
-  }
+  for (const int id : ids) lowest_changed = std::min(lowest_changed, chunk_min_bin_[id]);
   const auto limited = [](std::int64_t bin, std::int64_t lowest) {
     return lowest != std::numeric_limits<std::int64_t>::max() &&
            hydro::limit_time_bin(static_cast<int>(bin), static_cast<int>(lowest)) < bin;

@@ -100,9 +100,11 @@ class HydroSolver {
     std::array<double, 3> centre{}, half_width{};
     double h_max = 0.0;
     bool has_gas = false;
+    bool changed = false;  // some chunk below renewed or woke a bin this step (after time_step)
   };
   void ensure_boxes();
   void ensure_reach();
+  void ensure_changed();
 
   physics::hydro::IndexRange gas_range(int cell) const;
   // The chunks of the cells with gas that come within max(radius, their h_max if
@@ -110,7 +112,7 @@ class HydroSolver {
   // in `cells`).
   void gather(int cell, double radius, bool with_reach,
               std::vector<physics::hydro::CandidateCell>& out, std::vector<int>* cells = nullptr,
-              std::vector<int>* chunk_ids = nullptr) const;
+              std::vector<int>* chunk_ids = nullptr, bool only_changed = false) const;
   // The pressures, sound speeds and Balsara factors of a chunk (global chunk number), made
   // by whichever force task first needs them this step: a pure function of the chunk's final
   // densities and predicted entropies, so the result is the same whoever computes it, and
@@ -150,7 +152,7 @@ class HydroSolver {
   std::vector<std::uint8_t> chunk_changed_;
   std::vector<std::int64_t> chunk_min_bin_;
   std::vector<NodeBox> nodes_;
-  std::atomic<bool> boxes_ready_{false}, reach_ready_{false};
+  std::atomic<bool> boxes_ready_{false}, reach_ready_{false}, changed_ready_{false};
   std::mutex nodes_mutex_;
   std::vector<HydroCellWork> work_;
   // Per gas particle, recomputed every step.
