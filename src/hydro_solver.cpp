@@ -41,6 +41,7 @@ void HydroSolver::reset(const CellTree& cells, std::size_t gas_count) {
   start_bins_.assign(gas_count, hydro::kNoNeighbourBin);
   force_min_bins_.assign(gas_count, hydro::kNoNeighbourBin);
   wake_bins_.assign(gas_count, -1);
+  energy_memo_.assign(gas_count, Memo{});
   leaf_of_node_.assign(cells.cells.size(), -1);
   for (std::size_t c = 0; c < cells.top_level.size(); ++c)
     leaf_of_node_[cells.top_level[c]] = static_cast<int>(c);

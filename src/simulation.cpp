@@ -325,8 +325,7 @@ std::uint64_t Simulation::statistics_cell(int c) {
                        const double entropy =
                            store.real(Field::entropy)[i] + store.real(Field::entropy_rate)[i] * lag;
                        store.real(Field::internal_energy)[i] =
-                           physics::hydro::internal_energy_from_entropy(
-                               entropy, store.real(Field::density)[i], hydro_->gamma());
+                           hydro_->internal_energy(i, entropy, store.real(Field::density)[i]);
                      }
                      if (store.has(Field::internal_energy))
                        totals.e_therm += m * store.real(Field::internal_energy)[i];

@@ -20,6 +20,7 @@
 #include "stardag/config.hpp"
 #include "stardag/error.hpp"
 #include "stardag/physics/hydro/density.hpp"
+#include "stardag/physics/hydro/eos.hpp"
 #include "stardag/physics/hydro/force.hpp"
 #include "stardag/physics/hydro/neighbours.hpp"
 #include "stardag/physics/hydro/smoothing_length.hpp"
@@ -71,6 +72,18 @@ class HydroSolver {
   void note_wake_ups(int cell, bool any) { cell_state_[cell].woken = any; }
 
   const HydroCellWork& work(int cell) const { return work_[cell]; }
+
+  // u = A rho^(gamma-1) / (gamma-1) of gas particle i, remembered with its (A, rho): gas whose
+  // entropy and density did not change since the last call (most of a sleeping medium) costs
+  // no pow. Only the task of i's cell may call it.
+  double internal_energy(std::size_t i, double entropy, double density) {
+    Memo& m = energy_memo_[i];
+    if (m.entropy != entropy || m.density != density) {
+      m = {entropy, density,
+           physics::hydro::internal_energy_from_entropy(entropy, density, gamma_)};
+    }
+    return m.energy;
+  }
 
  private:
   struct Pending {  // a particle whose h the density task did not settle
@@ -160,6 +173,12 @@ class HydroSolver {
   std::vector<double> predicted_entropies_;
   std::vector<double> pressure_terms_, sound_speeds_, balsara_;
   std::vector<int> wake_bins_;
+  struct Memo {
+    double entropy = std::numeric_limits<double>::quiet_NaN();  // NaN: never equal, so unset
+    double density = std::numeric_limits<double>::quiet_NaN();
+    double energy = 0.0;
+  };
+  std::vector<Memo> energy_memo_;
   // Bins as at the start of the step (copied by drift; none for a particle without a step),
   // which the force loop reads while time_step renews them, and its smallest neighbour bin.
   std::vector<physics::hydro::TimeBin> start_bins_, force_min_bins_;
@@ -198,7 +217,7 @@ void HydroSolver::predict_cell(int cell, ParticleStore& gas, double drift_dt, La
       predicted_entropies_[i] = entropy[i] + entropy_rate[i] * dt;
       start_bins_[i] = bins[i] < 0 ? physics::hydro::kNoNeighbourBin
                                    : static_cast<physics::hydro::TimeBin>(bins[i]);
-      if (drift_dt != 0.0) {  // Gadget-2's prediction, exact to first order in div v dt
+      if (drift_dt != 0.0 && div_v[i] != 0.0) {  // Gadget-2's prediction, first order in div v dt
         rho[i] = physics::hydro::predict_density(rho[i], div_v[i], drift_dt);
         h[i] = physics::hydro::predict_smoothing_length(h[i], div_v[i], drift_dt);
       }
