@@ -254,8 +254,7 @@ void HydroSolver::filter(const hydro::CandidateCell& target, double radius, bool
 void HydroSolver::note_bins(int cell, const ParticleStore& gas) {
   const auto bins = gas.integer(Field::time_bin);
   const auto begins = gas.integer(Field::step_begin);
-  CellState& state = cell_state_[cell];
-  std::int64_t lowest = std::numeric_limits<std::int64_t>::max();
+  const CellState& state = cell_state_[cell];
   for (std::size_t k = 0; k < state.chunks.size(); ++k) {
     const hydro::IndexRange chunk = state.chunks[k].range;
     std::int64_t chunk_lowest = std::numeric_limits<std::int64_t>::max();
@@ -264,12 +263,9 @@ void HydroSolver::note_bins(int cell, const ParticleStore& gas) {
       chunk_lowest = std::min(chunk_lowest, bins[i]);
       changed = changed || begins[i] == now_;  // a new step began now
     }
-    lowest = std::min(lowest, chunk_lowest);
     chunk_changed_[first_chunk_[cell] + static_cast<int>(k)] = changed;
     chunk_min_bin_[first_chunk_[cell] + static_cast<int>(k)] = chunk_lowest;
   }
-  state.min_bin = lowest;
-  state.bins_changed = state.active_gas > 0 || state.woken;
 }
 
 hydro::DensityParticles HydroSolver::density_particles(const ParticleStore& gas) const {

@@ -62,7 +62,8 @@ class HydroSolver {
   std::uint64_t ghost_cell(int cell, ParticleStore& gas, bool initial);
   template <typename Active>
   std::uint64_t force_cell(int cell, ParticleStore& gas, Active&& active);
-  // After time_step: the smallest bin of the cell's gas, which the limiters nearby read.
+  // After time_step: per chunk of the cell, its smallest bin and whether a bin in it changed
+  // this step (a step renewed, or a wake-up in the last), which the limiters nearby read.
   void note_bins(int cell, const ParticleStore& gas);
   // Computes, for the cell's gas, the bin the limiter imposes (see wake_bin).
   std::uint64_t limiter_cell(int cell, const ParticleStore& gas);
@@ -96,8 +97,6 @@ class HydroSolver {
     std::array<double, 3> half_width{};
     double h_max = 0.0;            // largest h of the cell's gas (after ghost)
     std::uint64_t active_gas = 0;  // active gas this step (from density)
-    std::int64_t min_bin = 0;      // smallest time bin of the cell's gas (after time_step)
-    bool bins_changed = true;      // some gas bin changed this step (active or woken)
     bool woken = false;            // the limiter woke some of its gas in the last step
     // The gas in chunks of kChunk consecutive (Peano-Hilbert-ordered, so compact) particles,
     // each with its box and largest h: the units the SPH loops test against a target's reach.
