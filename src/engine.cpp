@@ -153,9 +153,10 @@ void print_run_summary(const Simulation& simulation, int threads, double seconds
   MPI_Comm_rank(MPI_COMM_WORLD, &rank);
   MPI_Comm_size(MPI_COMM_WORLD, &ranks);
   const HydroCellWork& local = simulation.hydro_work();
-  unsigned long long mine[3] = {local.density_evaluations, local.density_pairs, local.force_pairs};
-  unsigned long long all[3];
-  MPI_Reduce(mine, all, 3, MPI_UNSIGNED_LONG_LONG, MPI_SUM, 0, MPI_COMM_WORLD);
+  unsigned long long mine[4] = {local.density_evaluations, local.density_pairs, local.force_pairs,
+                                local.iterations_in_ghost};
+  unsigned long long all[4];
+  MPI_Reduce(mine, all, 4, MPI_UNSIGNED_LONG_LONG, MPI_SUM, 0, MPI_COMM_WORLD);
   std::array<double, 4> task_seconds{};
   MPI_Reduce(simulation.sph_task_seconds().data(), task_seconds.data(), 4, MPI_DOUBLE, MPI_SUM, 0,
              MPI_COMM_WORLD);
@@ -167,9 +168,9 @@ void print_run_summary(const Simulation& simulation, int threads, double seconds
   if (simulation.hydro() != nullptr)
     fmt::print(
         "sph: {} density loops, {:.4g} density and {:.4g} force neighbour pairs "
-        "({:.4g} pairs per second per core)\n",
+        "({:.4g} pairs per second per core); {} of the loops in ghosts\n",
         all[0], static_cast<double>(all[1]), static_cast<double>(all[2]),
-        static_cast<double>(all[1] + all[2]) / seconds / cores);
+        static_cast<double>(all[1] + all[2]) / seconds / cores, all[3]);
   if (simulation.hydro() != nullptr)
     fmt::print(
         "sph tasks (core seconds): density {:.4g}, ghost {:.4g}, force {:.4g}, limiter {:.4g}\n",

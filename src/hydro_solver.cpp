@@ -197,10 +197,9 @@ double reach2(double radius, double h_max, bool with_reach) {
 }  // namespace
 
 void HydroSolver::gather(int cell, double radius, bool with_reach,
-                         std::vector<hydro::CandidateCell>& out, std::vector<int>* cells,
-                         std::vector<int>* chunk_ids, bool only_changed) const {
+                         std::vector<hydro::CandidateCell>& out, std::vector<int>* chunk_ids,
+                         bool only_changed) const {
   out.clear();
-  if (cells) cells->clear();
   if (chunk_ids) chunk_ids->clear();
   const CellState& self = cell_state_[cell];
   const hydro::MinimumImage image(box_);
@@ -228,7 +227,6 @@ void HydroSolver::gather(int cell, double radius, bool with_reach,
           out.push_back(chunks[k]);
           if (chunk_ids) chunk_ids->push_back(first_chunk_[leaf] + static_cast<int>(k));
         }
-      if (cells) cells->push_back(leaf);
       continue;
     }
     const Cell& c = cells_->cells[n];
@@ -367,7 +365,7 @@ std::uint64_t HydroSolver::limiter_cell(int cell, const ParticleStore& gas) {
   ensure_changed();
   std::vector<hydro::CandidateCell> changed, candidates;
   std::vector<int> ids;
-  gather(cell, state.h_max, true, changed, nullptr, &ids, true);
+  gather(cell, state.h_max, true, changed, &ids, true);
   if (changed.empty()) return 0;
   // The limit was met against every neighbour when its bin last changed; so a particle needs
   // checking only against the chunks whose bins changed this step, and nothing at all if no

@@ -120,10 +120,10 @@ class HydroSolver {
 
   physics::hydro::IndexRange gas_range(int cell) const;
   // The chunks of the cells with gas that come within max(radius, their h_max if
-  // `with_reach`) of the box of `cell`: the candidates of the SPH loops (and the cell numbers
-  // in `cells`).
+  // `with_reach`) of the box of `cell`: the candidates of the SPH loops (their global chunk
+  // numbers in `chunk_ids`; with `only_changed`, only chunks whose bins changed this step).
   void gather(int cell, double radius, bool with_reach,
-              std::vector<physics::hydro::CandidateCell>& out, std::vector<int>* cells = nullptr,
+              std::vector<physics::hydro::CandidateCell>& out,
               std::vector<int>* chunk_ids = nullptr, bool only_changed = false) const;
   // The pressures, sound speeds and Balsara factors of a chunk (global chunk number), made
   // by whichever force task first needs them this step: a pure function of the chunk's final
@@ -298,7 +298,7 @@ std::uint64_t HydroSolver::force_cell(int cell, ParticleStore& gas, Active&& act
   ensure_reach();
   std::vector<physics::hydro::CandidateCell> near, candidates;
   std::vector<int> chunk_ids;
-  gather(cell, radius, true, near, nullptr, &chunk_ids);
+  gather(cell, radius, true, near, &chunk_ids);
   for (const int chunk : chunk_ids) ensure_force_inputs(chunk, gas);
   const physics::hydro::ForceParticles particles{gas.real(Field::coordinates),
                                                  predicted_velocities_,
