@@ -302,18 +302,31 @@ std::uint64_t HydroSolver::ghost_cell(int cell, ParticleStore& gas, bool initial
   const auto mass = gas.real(Field::masses);
   if (!state.pending.empty()) {
     ensure_boxes();
-    std::vector<hydro::CandidateCell> candidates;
-    double covered = 0.0;
+    // Candidates in two stages, as in density: the cell's (`near`, within `gathered`), then
+    // those of the pending particle's chunk (within `covered`); the pending come in chunk
+    // order, so a chunk's list serves all of its particles.
+    std::vector<hydro::CandidateCell> near, candidates;
+    double gathered = 0.0, covered = 0.0;
+    std::size_t chunk = state.chunks.size();  // the chunk `candidates` was made for
     const hydro::DensityParticles particles = density_particles(gas);
     for (Pending& p : state.pending) {
       hydro::DensitySums sums;
       bool converged = false;
+      const std::size_t own = (p.index - range.begin) / kChunk;
+      if (own != chunk) {
+        chunk = own;
+        covered = 0.0;
+      }
       while (p.state.iterations < smoothing_.max_iterations) {
         if (!(p.state.h < max_h_)) break;
         if (p.state.h > covered) {
           // Some margin, so that a particle creeping outwards does not re-gather each time.
           covered = 1.25 * p.state.h;
-          gather(cell, covered, false, candidates);
+          if (covered > gathered) {
+            gathered = covered;
+            gather(cell, gathered, false, near);
+          }
+          filter(state.chunks[chunk], covered, false, near, candidates);
         }
         const double h = p.state.h;
         sums = hydro::density_sums(particles, p.index, h, candidates, box_);
