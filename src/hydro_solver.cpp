@@ -236,17 +236,13 @@ void HydroSolver::gather(int cell, double radius, bool with_reach,
 
 void HydroSolver::filter(const hydro::CandidateCell& target, double radius, bool with_reach,
                          const std::vector<hydro::CandidateCell>& from,
-                         std::vector<hydro::CandidateCell>& out, const std::vector<int>* from_ids,
-                         std::vector<int>* out_ids) const {
+                         std::vector<hydro::CandidateCell>& out) const {
   out.clear();
-  if (out_ids) out_ids->clear();
   const hydro::MinimumImage image(box_);
-  for (std::size_t k = 0; k < from.size(); ++k)
-    if (box_gap2(from[k], target.centre, target.half_width, image) <
-        reach2(radius, from[k].h_max, with_reach)) {
-      out.push_back(from[k]);
-      if (out_ids) out_ids->push_back((*from_ids)[k]);
-    }
+  for (const hydro::CandidateCell& chunk : from)
+    if (box_gap2(chunk, target.centre, target.half_width, image) <
+        reach2(radius, chunk.h_max, with_reach))
+      out.push_back(chunk);
 }
 
 void HydroSolver::note_bins(int cell, const ParticleStore& gas) {

@@ -2,8 +2,9 @@
 // SPH of the step's graph (Springel & Hernquist 2002; Springel 2005): per top-level cell, the
 // gas predictions of the drift, a density task (one density loop of the active gas at the
 // predicted h), a ghost task (the smoothing-length iteration of what density left
-// unconverged, then the force inputs of all the cell's gas), a force task (equation of motion
-// and entropy rates of the active gas) and a limiter task (the time-bin limiter). Each task
+// unconverged), a force task (equation of motion and entropy rates of the active gas; the
+// pressures and sound speeds it reads are made per chunk on first use) and a limiter task
+// (the time-bin limiter). Each task
 // writes only its own cell's particles; neighbours are found among the cells whose gas boxes
 // come within reach, so results are the same for any number of threads.
 #include <algorithm>
@@ -131,12 +132,9 @@ class HydroSolver {
   // only chunks near active gas pay for it.
   void ensure_force_inputs(int chunk, const ParticleStore& gas);
   // Those of `from` within reach of the box of `target` (a chunk of targets).
-  // With `from_ids`, the chunk numbers of those kept go to `out_ids`.
   void filter(const physics::hydro::CandidateCell& target, double radius, bool with_reach,
               const std::vector<physics::hydro::CandidateCell>& from,
-              std::vector<physics::hydro::CandidateCell>& out,
-              const std::vector<int>* from_ids = nullptr,
-              std::vector<int>* out_ids = nullptr) const;
+              std::vector<physics::hydro::CandidateCell>& out) const;
   physics::hydro::DensityParticles density_particles(const ParticleStore& gas) const;
   void store_density(ParticleStore& gas, std::size_t i, double h,
                      const physics::hydro::DensitySums& sums) const;
