@@ -21,6 +21,7 @@ add_library(stardag_engine
   gravity_solver.cpp
   hydro_solver.cpp
   domain.cpp
+  halo.cpp
   cli.cpp
   ics/generators.cpp
   ics/uniform.cpp
@@ -33,4 +34,4 @@ add_library(stardag_engine
 target_include_directories(stardag_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
 target_link_libraries(stardag_engine
   PUBLIC stardag_core stardag_io stardag_tasks stardag_physics MPI::MPI_CXX TBB::tbb CLI11::CLI11
-  PRIVATE stardag_warnings GSL::gsl)
+  PRIVATE stardag_warnings GSL::gsl METIS::METIS)

@@ -62,6 +62,7 @@ struct Builder {
   const std::array<std::vector<std::uint64_t>, kNumSpecies>& keys;
   const IntegerFrame& frame;
   std::size_t max_particles;
+  const MustSplit& must_split;
   CellTree tree;
 
   // Index range of keys in [lo, hi) within [from, to) of one species.
@@ -94,7 +95,17 @@ struct Builder {
   void split(int index) {
     set_geometry(tree.cells[index]);
     const Cell cell = tree.cells[index];
-    if (cell.count() <= max_particles || cell.depth == kKeyBitsPerDimension) {
+    bool forced = false;
+    if (must_split) {
+      std::uint64_t first = ~std::uint64_t{0}, last = 0;
+      for (int s = 0; s < kNumSpecies; ++s)
+        if (cell.end[s] > cell.begin[s]) {
+          first = std::min(first, keys[s][cell.begin[s]]);
+          last = std::max(last, keys[s][cell.end[s] - 1]);
+        }
+      forced = first <= last && must_split(first, last);
+    }
+    if ((cell.count() <= max_particles && !forced) || cell.depth == kKeyBitsPerDimension) {
       tree.top_level.push_back(index);
       return;
     }
@@ -128,8 +139,9 @@ struct Builder {
 
 CellTree build_cell_tree(const Particles& particles,
                          const std::array<std::vector<std::uint64_t>, kNumSpecies>& keys,
-                         const IntegerFrame& frame, std::size_t max_particles) {
-  Builder builder{particles, keys, frame, std::max<std::size_t>(max_particles, 1), {}};
+                         const IntegerFrame& frame, std::size_t max_particles,
+                         const MustSplit& must_split) {
+  Builder builder{particles, keys, frame, std::max<std::size_t>(max_particles, 1), must_split, {}};
   Cell root;
   root.key_begin = 0;
   root.key_end = std::uint64_t{1} << (3 * kKeyBitsPerDimension);

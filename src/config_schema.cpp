@@ -184,6 +184,33 @@ const std::vector<KeySpec>& schema() {
               "particles have moved half a cell)",
        .min = 1.0,
        .max = 1.0e9},
+      // domain decomposition
+      {.path = "domain.method",
+       .type = KeyType::choice,
+       .default_value = "peano_hilbert",
+       .doc = "how the work is shared between ranks: peano_hilbert (contiguous key segments, "
+              "Gadget-2) or metis (a METIS partition of the graph of the level cubes, SWIFT)",
+       .choices = {"peano_hilbert", "metis"}},
+      {.path = "domain.imbalance_threshold",
+       .type = KeyType::real,
+       .default_value = "1.1",
+       .doc = "rebalance at a rebuild when the measured largest rank cost over the mean "
+              "exceeds this",
+       .min = 1.0,
+       .min_exclusive = true},
+      {.path = "domain.level",
+       .type = KeyType::integer,
+       .default_value = "0",
+       .doc = "octree level of the cubes that ownership is decided by (8^level of them); 0: "
+              "the smallest level with at least 64 cubes per rank, at most 7",
+       .min = 0.0,
+       .max = 8.0},
+      {.path = "domain.memory_cap",
+       .type = KeyType::real,
+       .default_value = "3.0",
+       .doc = "no rank holds more than this times the mean particle count per rank (Gadget-2 "
+              "PartAllocFactor), where the cubes allow it",
+       .min = 1.0},
       // output
       {.path = "output.directory",
        .type = KeyType::string,

@@ -41,6 +41,7 @@ void HydroSolver::reset(const CellTree& cells, std::size_t gas_count) {
   start_bins_.assign(gas_count, hydro::kNoNeighbourBin);
   force_min_bins_.assign(gas_count, hydro::kNoNeighbourBin);
   wake_bins_.assign(gas_count, -1);
+  copy_woken_.assign(gas_count, 0);
   energy_memo_.assign(gas_count, Memo{});
   leaf_of_node_.assign(cells.cells.size(), -1);
   for (std::size_t c = 0; c < cells.top_level.size(); ++c)
@@ -255,11 +256,62 @@ void HydroSolver::note_bins(int cell, const ParticleStore& gas) {
     bool changed = state.woken;  // the last step's wake-ups: somewhere in the cell
     for (std::size_t i = chunk.begin; i < chunk.end; ++i) {
       chunk_lowest = std::min(chunk_lowest, bins[i]);
-      changed = changed || begins[i] == now_;  // a new step began now
+      changed = changed || begins[i] == now_ || copy_woken_[i];  // a new step began now
     }
     chunk_changed_[first_chunk_[cell] + static_cast<int>(k)] = changed;
     chunk_min_bin_[first_chunk_[cell] + static_cast<int>(k)] = chunk_lowest;
   }
+}
+
+void HydroSolver::import_cell(int cell, const ParticleStore& gas) {
+  const hydro::IndexRange range = gas_range(cell);
+  CellState& state = cell_state_[cell];
+  state.has_gas = range.size() > 0;
+  state.chunks.clear();
+  if (!state.has_gas) return;
+  const auto pos = gas.real(Field::coordinates);
+  const auto bins = gas.integer(Field::time_bin);
+  constexpr double kHuge = std::numeric_limits<double>::max();
+  std::array<double, 3> cell_lo{kHuge, kHuge, kHuge}, cell_hi{-kHuge, -kHuge, -kHuge};
+  for (std::size_t first = range.begin; first < range.end; first += kChunk) {
+    const std::size_t last = std::min(first + kChunk, range.end);
+    std::array<double, 3> lo{kHuge, kHuge, kHuge}, hi{-kHuge, -kHuge, -kHuge};
+    for (std::size_t i = first; i < last; ++i) {
+      for (int k = 0; k < 3; ++k) {
+        lo[k] = std::min(lo[k], pos[3 * i + k]);
+        hi[k] = std::max(hi[k], pos[3 * i + k]);
+      }
+      start_bins_[i] = bins[i] < 0 ? hydro::kNoNeighbourBin : static_cast<hydro::TimeBin>(bins[i]);
+    }
+    hydro::CandidateCell chunk;
+    chunk.range = {first, last};
+    for (int k = 0; k < 3; ++k) {
+      chunk.centre[k] = 0.5 * (lo[k] + hi[k]);
+      chunk.half_width[k] = 0.5 * (hi[k] - lo[k]);
+      cell_lo[k] = std::min(cell_lo[k], lo[k]);
+      cell_hi[k] = std::max(cell_hi[k], hi[k]);
+    }
+    state.chunks.push_back(chunk);
+  }
+  for (int k = 0; k < 3; ++k) {
+    state.centre[k] = 0.5 * (cell_lo[k] + cell_hi[k]);
+    state.half_width[k] = 0.5 * (cell_hi[k] - cell_lo[k]);
+  }
+}
+
+void HydroSolver::import_densities(int cell, const ParticleStore& gas) {
+  set_reach(cell_state_[cell], gas.real(Field::smoothing_length));
+}
+
+void HydroSolver::set_reach(CellState& state, std::span<const double> h) {
+  double h_max = 0.0;
+  for (hydro::CandidateCell& chunk : state.chunks) {
+    chunk.h_max = 0.0;
+    for (std::size_t i = chunk.range.begin; i < chunk.range.end; ++i)
+      chunk.h_max = std::max(chunk.h_max, h[i]);
+    h_max = std::max(h_max, chunk.h_max);
+  }
+  state.h_max = h_max;
 }
 
 hydro::DensityParticles HydroSolver::density_particles(const ParticleStore& gas) const {
@@ -352,15 +404,7 @@ std::uint64_t HydroSolver::ghost_cell(int cell, ParticleStore& gas, bool initial
       predicted_entropies_[i] = entropy[i];
     }
   }
-  const auto h = gas.real(Field::smoothing_length);
-  double h_max = 0.0;
-  for (hydro::CandidateCell& chunk : state.chunks) {
-    chunk.h_max = 0.0;
-    for (std::size_t i = chunk.range.begin; i < chunk.range.end; ++i)
-      chunk.h_max = std::max(chunk.h_max, h[i]);
-    h_max = std::max(h_max, chunk.h_max);
-  }
-  state.h_max = h_max;
+  set_reach(state, gas.real(Field::smoothing_length));
   return range.size();
 }
 

@@ -126,14 +126,20 @@ std::span<const std::uint64_t> ParticleStore::ids() const { return ids_; }
 
 void ParticleStore::permute(std::span<const std::size_t> order) {
   assert(order.size() == size_);
-  std::vector<std::uint64_t> new_ids(size_);
-  for (std::size_t j = 0; j < size_; ++j) new_ids[j] = ids_[order[j]];
+  select(order);
+}
+
+void ParticleStore::select(std::span<const std::size_t> order) {
+  assert(order.size() <= size_);
+  const std::size_t n = order.size();
+  std::vector<std::uint64_t> new_ids(n);
+  for (std::size_t j = 0; j < n; ++j) new_ids[j] = ids_[order[j]];
   ids_.swap(new_ids);
-  std::vector<std::int64_t> integer_scratch(size_);
+  std::vector<std::int64_t> integer_scratch(n);
   for (const FieldInfo& info : kFieldTable) {
     if (!has(info.field) || info.type != ValueType::integer) continue;
     auto& column = integer_[index(info.field)];
-    for (std::size_t j = 0; j < size_; ++j) integer_scratch[j] = column[order[j]];
+    for (std::size_t j = 0; j < n; ++j) integer_scratch[j] = column[order[j]];
     column.swap(integer_scratch);
   }
   std::vector<double> scratch;
@@ -141,11 +147,12 @@ void ParticleStore::permute(std::span<const std::size_t> order) {
     if (!has(info.field) || info.type != ValueType::real) continue;
     auto& column = real_[index(info.field)];
     const int c = info.components;
-    scratch.resize(column.size());
-    for (std::size_t j = 0; j < size_; ++j)
+    scratch.resize(static_cast<std::size_t>(c) * n);
+    for (std::size_t j = 0; j < n; ++j)
       for (int k = 0; k < c; ++k) scratch[c * j + k] = column[c * order[j] + k];
     column.swap(scratch);
   }
+  size_ = n;
 }
 
 void ParticleStore::append(const ParticleStore& other) {

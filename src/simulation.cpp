@@ -3,11 +3,13 @@
 #include <mpi.h>
 
 #include <algorithm>
+#include <bit>
 #include <chrono>
 #include <cmath>
 #include <limits>
 
 #include "stardag/error.hpp"
+#include "stardag/halo.hpp"
 #include "stardag/physics/gravity/timestep.hpp"
 #include "stardag/physics/hydro/eos.hpp"
 #include "stardag/physics/kinematics.hpp"
@@ -86,10 +88,21 @@ Simulation::Simulation(const Config& config, Snapshot initial, int threads)
       max_step_(config.real("time.max_step")),
       cell_max_particles_(static_cast<std::size_t>(config.integer("tasks.cell_max_particles"))),
       rebuild_interval_(config.integer("tasks.rebuild_interval")),
+      domain_method_(config.string("domain.method")),
+      imbalance_threshold_(config.real("domain.imbalance_threshold")),
+      domain_level_(static_cast<int>(config.integer("domain.level"))),
+      memory_cap_(config.real("domain.memory_cap")),
       threads_(threads) {
+  MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
+  MPI_Comm_size(MPI_COMM_WORLD, &ranks_);
+  // Not freed: MPI_Comm_free is collective, and a run that fails on one rank must not wait.
+  MPI_Comm_dup(MPI_COMM_WORLD, &comm_);
+  if (ranks_ > 1) messages_ = std::make_unique<tasks::MessageThread>(comm_);
   if (config.boolean("ics.periodic")) periodic_box_ = state_.header.box_size;
   if (config.boolean("gravity.enabled")) gravity_.emplace(config, periodic_box_);
-  if (config.boolean("hydro.enabled") && state_.particles[Species::gas].size() > 0) {
+  unsigned long long gas = state_.particles[Species::gas].size(), all_gas = 0;
+  MPI_Allreduce(&gas, &all_gas, 1, MPI_UNSIGNED_LONG_LONG, MPI_SUM, MPI_COMM_WORLD);
+  if (config.boolean("hydro.enabled") && all_gas > 0) {
     check_gas(state_.particles[Species::gas]);
     hydro_.emplace(config, periodic_box_);
   }
@@ -106,52 +119,335 @@ Simulation::Simulation(const Config& config, Snapshot initial, int threads)
 Simulation::~Simulation() = default;
 
 void Simulation::rebuild() {
+  std::array<std::vector<double>, kNumSpecies> costs;
+  keep_own_particles(costs);
   frame_ = make_frame(state_.particles, periodic_box_);
-  const auto keys = sort_by_key(state_.particles, frame_);
-  cells_ = build_cell_tree(state_.particles, keys, frame_, cell_max_particles_);
+  decompose(costs);
+  auto keys = sort_by_key(state_.particles, frame_);
+  const std::vector<std::vector<KeyRange>> sent = import_copies(keys);
+  // No top-level cell may hold particles of two ranks: each is this rank's or a copy.
+  const MustSplit mixed = [this](std::uint64_t first, std::uint64_t last) {
+    return domains_.single_owner(first, last + 1) < 0;
+  };
+  cells_ = build_cell_tree(state_.particles, keys, frame_, cell_max_particles_, mixed);
   const int n = state_.particles.total() == 0 ? 0 : static_cast<int>(cells_.top_level.size());
-  for (auto& seconds : cell_sph_seconds_) seconds.assign(n, 0.0);
+  for (auto& seconds : cell_seconds_) seconds.assign(n, 0.0);
   cell_totals_.assign(n, Totals{});
   cell_moved_.assign(n, 0.0);
   cell_active_.assign(n, 0);
+  cell_cost_.assign(n, 0.0);
   cell_next_tick_.assign(n, kTimelineTicks);
+  local_cell_.assign(n, 1);
+  planned_h_max_.assign(n, 0.0);
   for (int c = 0; c < n; ++c) {
+    const Cell& cell = cells_.cells[cells_.top_level[c]];
+    for (int s = 0; s < kNumSpecies; ++s)
+      if (cell.end[s] > cell.begin[s]) {
+        local_cell_[c] = domains_.owner(keys[s][cell.begin[s]]) == rank_;
+        break;
+      }
+    if (!local_cell_[c]) continue;
     Tick next = kTimelineTicks;
-    for_each_in_cell(cells_.cells[cells_.top_level[c]], state_.particles,
-                     [&](ParticleStore& store, std::size_t i) {
-                       next = std::min(next, store.integer(Field::step_begin)[i] +
-                                                 step_length(store.integer(Field::time_bin)[i]));
-                     });
+    for_each_in_cell(cell, state_.particles, [&](ParticleStore& store, std::size_t i) {
+      next = std::min(next, store.integer(Field::step_begin)[i] +
+                                step_length(store.integer(Field::time_bin)[i]));
+    });
     cell_next_tick_[c] = next;
+    if (hydro_) {
+      const auto h = state_.particles[Species::gas].real(Field::smoothing_length);
+      const int g = static_cast<int>(Species::gas);
+      for (std::size_t i = cell.begin[g]; i < cell.end[g]; ++i)
+        planned_h_max_[c] = std::max(planned_h_max_[c], h[i]);
+    }
   }
+  make_peers(sent, keys);
   if (gravity_) gravity_->reset(cells_, frame_);
   if (hydro_) hydro_->reset(cells_, state_.particles[Species::gas].size());
   graph_ = std::make_unique<tasks::TaskGraph>(profiler_);
   tasks::StepGraphOptions options;
   options.gravity = gravity_.has_value();
   options.hydro = hydro_.has_value();
-  tasks::build_step_graph(*graph_, n, options,
-                          [this](tasks::TaskKind kind, int cell) { return make_body(kind, cell); });
+  if (ranks_ > 1) {
+    options.local = local_cell_;
+    for (const Peer& peer : peers_)
+      options.peers.push_back({peer.rank, peer.send_cells, peer.receive_cells});
+  }
+  tasks::build_step_graph(
+      *graph_, n, options, [this](tasks::TaskKind kind, int cell) { return make_body(kind, cell); },
+      [this](tasks::TaskKind kind, int peer) { return make_message(kind, peer); });
   steps_since_rebuild_ = 0;
+}
+
+void Simulation::keep_own_particles(std::array<std::vector<double>, kNumSpecies>& costs) {
+  const bool measured = !local_cell_.empty();
+  double total_cost = 0.0, counted = 0.0;
+  for (std::size_t c = 0; c < local_cell_.size(); ++c)
+    if (local_cell_[c]) {
+      total_cost += cell_cost_[c];
+      counted += static_cast<double>(cells_.cells[cells_.top_level[c]].count());
+    }
+  double sums[2] = {total_cost, counted}, global[2] = {0.0, 0.0};
+  MPI_Allreduce(sums, global, 2, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
+  // Costs per particle: its cell's measured seconds shared out, with a floor so that cells
+  // that were idle still weigh a little (their particles need memory and a drift).
+  const bool use_measured = measured && global[0] > 0.0 && global[1] > 0.0;
+  const double floor = use_measured ? 0.01 * global[0] / global[1] : 1.0;
+  for (Species s : kAllSpecies) {
+    const int k = static_cast<int>(s);
+    ParticleStore& store = state_.particles[s];
+    costs[k].clear();
+    if (!measured) {
+      costs[k].assign(store.size(), 1.0);
+      continue;
+    }
+    std::vector<std::size_t> own;
+    for (std::size_t c = 0; c < local_cell_.size(); ++c) {
+      if (!local_cell_[c]) continue;
+      const Cell& cell = cells_.cells[cells_.top_level[c]];
+      const double share =
+          use_measured ? cell_cost_[c] / static_cast<double>(std::max<std::size_t>(cell.count(), 1))
+                       : 0.0;
+      for (std::size_t i = cell.begin[k]; i < cell.end[k]; ++i) {
+        own.push_back(i);
+        costs[k].push_back(share + floor);
+      }
+    }
+    if (own.size() != store.size()) store.select(own);
+  }
+}
+
+void Simulation::decompose(const std::array<std::vector<double>, kNumSpecies>& costs) {
+  std::array<std::vector<std::uint64_t>, kNumSpecies> keys;
+  for (Species s : kAllSpecies)
+    keys[static_cast<int>(s)] = particle_keys(state_.particles[s], frame_);
+  const int level = domain_level(domain_level_, ranks_);
+  const ParticleCost cost = [&](Species s, std::size_t i) { return costs[static_cast<int>(s)][i]; };
+  const std::vector<double> cube_cost = cube_costs(keys, cost, level, comm_);
+  const std::vector<double> cube_count = cube_costs(keys, nullptr, level, comm_);
+  const bool fresh = rebalances_ == 0 || domains_.level != level;
+  if (!fresh) imbalance_ = stardag::imbalance(cube_cost, domains_);
+  if (fresh || imbalance_ > imbalance_threshold_) {
+    double total = 0.0;
+    for (double n : cube_count) total += n;
+    const double cap = memory_cap_ * total / ranks_;
+    domains_ = stardag::decompose(domain_method(domain_method_), cube_cost, cube_count, level,
+                                  ranks_, periodic_box_[0] > 0.0, cap, comm_);
+    if (fresh) imbalance_ = stardag::imbalance(cube_cost, domains_);
+    ++rebalances_;
+  }
+  migrate(state_.particles, keys, domains_, comm_);
+}
+
+std::vector<std::vector<KeyRange>> Simulation::import_copies(
+    std::array<std::vector<std::uint64_t>, kNumSpecies>& keys) {
+  copies_ = 0;
+  if (ranks_ == 1) return std::vector<std::vector<KeyRange>>(1);
+  const CellTree own = build_cell_tree(state_.particles, keys, frame_, cell_max_particles_);
+  std::vector<CellBounds> bounds;
+  const ParticleStore& gas = state_.particles[Species::gas];
+  const auto pos = gas.real(Field::coordinates);
+  const auto h = gas.real(Field::smoothing_length);
+  const int g = static_cast<int>(Species::gas);
+  if (state_.particles.total() > 0)
+    for (const int top : own.top_level) {
+      const Cell& cell = own.cells[top];
+      CellBounds b;
+      b.key_begin = cell.key_begin;
+      b.key_end = cell.key_end;
+      b.side = cell.side;
+      b.lo.fill(std::numeric_limits<double>::max());
+      b.hi.fill(-std::numeric_limits<double>::max());
+      for (std::size_t i = cell.begin[g]; i < cell.end[g]; ++i) {
+        b.has_gas = 1;
+        b.h_max = std::max(b.h_max, h[i]);
+        for (int k = 0; k < 3; ++k) {
+          b.lo[k] = std::min(b.lo[k], pos[3 * i + k]);
+          b.hi[k] = std::max(b.hi[k], pos[3 * i + k]);
+        }
+      }
+      bounds.push_back(b);
+    }
+  HaloOptions options;
+  options.hydro = hydro_.has_value();
+  options.gravity = gravity_.has_value();
+  options.periodic_box = periodic_box_;
+  const std::vector<std::vector<KeyRange>> sent = plan_halo(bounds, options, comm_);
+  exchanged_.fill(gravity_.has_value());
+  exchanged_[g] = gravity_.has_value() || hydro_.has_value();
+  copies_ = import_halo(state_.particles, keys, sent, exchanged_, comm_);
+  if (copies_ > 0) keys = sort_by_key(state_.particles, frame_);
+  return sent;
+}
+
+void Simulation::make_peers(const std::vector<std::vector<KeyRange>>& sent,
+                            const std::array<std::vector<std::uint64_t>, kNumSpecies>& keys) {
+  peers_.clear();
+  if (ranks_ == 1) return;
+  const int n = static_cast<int>(local_cell_.size());
+  std::vector<int> owner(static_cast<std::size_t>(n), rank_);
+  for (int c = 0; c < n; ++c) {
+    const Cell& cell = cells_.cells[cells_.top_level[c]];
+    for (int s = 0; s < kNumSpecies; ++s)
+      if (cell.end[s] > cell.begin[s]) {
+        owner[static_cast<std::size_t>(c)] = domains_.owner(keys[s][cell.begin[s]]);
+        break;
+      }
+  }
+  for (int r = 0; r < ranks_; ++r) {
+    if (r == rank_) continue;
+    Peer peer;
+    peer.rank = r;
+    for (int c = 0; c < n; ++c) {
+      const std::uint64_t key = cells_.cells[cells_.top_level[c]].key_begin;
+      if (local_cell_[c]) {
+        for (const KeyRange& range : sent[static_cast<std::size_t>(r)])
+          if (key >= range.begin && key < range.end) {
+            peer.send_cells.push_back(c);
+            break;
+          }
+      } else if (owner[static_cast<std::size_t>(c)] == r) {
+        peer.receive_cells.push_back(c);
+      }
+    }
+    if (peer.send_cells.empty() && peer.receive_cells.empty()) continue;
+    for (int phase = 0; phase < 3; ++phase) {
+      peer.outbox[phase].assign(payload_size(phase, peer.send_cells), 0.0);
+      peer.inbox[phase].assign(payload_size(phase, peer.receive_cells), 0.0);
+    }
+    peers_.push_back(std::move(peer));
+  }
+}
+
+Simulation::Peer& Simulation::peer_of(int rank) {
+  for (Peer& peer : peers_)
+    if (peer.rank == rank) return peer;
+  fail("internal: no halo exchange with rank {}", rank);
+}
+
+// Values per particle of each phase: positions (coordinates, mass; gas under SPH also the
+// predicted velocity, bin and step start), densities (rho, h, grad-h factor,
+// div v, |curl v|, predicted entropy), bins (bin, step start, woken in the last step).
+std::size_t Simulation::payload_size(int phase, const std::vector<int>& cells) const {
+  std::size_t values = 0;
+  for (Species s : kAllSpecies) {
+    const int k = static_cast<int>(s);
+    if (!exchanged_[k]) continue;
+    const bool sph = hydro_ && s == Species::gas;
+    const std::size_t per = phase == 0 ? (sph ? 9 : 4) : (sph ? (phase == 1 ? 6 : 3) : 0);
+    for (int c : cells) values += per * cells_.cells[cells_.top_level[c]].count(s);
+  }
+  return values;
+}
+
+void Simulation::pack(Peer& peer, int phase) {
+  double* out = peer.outbox[phase].data();
+  HydroSolver* hydro = hydro_ ? &*hydro_ : nullptr;
+  for (Species s : kAllSpecies) {
+    const int k = static_cast<int>(s);
+    if (!exchanged_[k]) continue;
+    const bool sph = hydro && s == Species::gas;
+    if (phase > 0 && !sph) continue;
+    const ParticleStore& store = state_.particles[s];
+    for (int c : peer.send_cells) {
+      const Cell& cell = cells_.cells[cells_.top_level[c]];
+      for (std::size_t i = cell.begin[k]; i < cell.end[k]; ++i) {
+        if (phase == 0) {
+          for (int q = 0; q < 3; ++q) *out++ = store.real(Field::coordinates)[3 * i + q];
+          *out++ = store.real(Field::masses)[i];
+          if (!sph) continue;
+          for (int q = 0; q < 3; ++q) *out++ = hydro->predicted_velocities()[3 * i + q];
+          *out++ = std::bit_cast<double>(store.integer(Field::time_bin)[i]);
+          *out++ = std::bit_cast<double>(store.integer(Field::step_begin)[i]);
+        } else if (phase == 1) {
+          *out++ = store.real(Field::density)[i];
+          *out++ = store.real(Field::smoothing_length)[i];
+          *out++ = store.real(Field::grad_h_factor)[i];
+          *out++ = store.real(Field::velocity_divergence)[i];
+          *out++ = store.real(Field::velocity_curl)[i];
+          *out++ = hydro->predicted_entropies()[i];
+        } else {
+          *out++ = std::bit_cast<double>(store.integer(Field::time_bin)[i]);
+          *out++ = std::bit_cast<double>(store.integer(Field::step_begin)[i]);
+          *out++ = hydro->woken(c) ? 1.0 : 0.0;
+        }
+      }
+    }
+  }
+}
+
+std::uint64_t Simulation::unpack(Peer& peer, int phase) {
+  const double* in = peer.inbox[phase].data();
+  HydroSolver* hydro = hydro_ ? &*hydro_ : nullptr;
+  std::uint64_t n = 0;
+  for (Species s : kAllSpecies) {
+    const int k = static_cast<int>(s);
+    if (!exchanged_[k]) continue;
+    const bool sph = hydro && s == Species::gas;
+    if (phase > 0 && !sph) continue;
+    ParticleStore& store = state_.particles[s];
+    for (int c : peer.receive_cells) {
+      const Cell& cell = cells_.cells[cells_.top_level[c]];
+      for (std::size_t i = cell.begin[k]; i < cell.end[k]; ++i, ++n) {
+        if (phase == 0) {
+          for (int q = 0; q < 3; ++q) store.real(Field::coordinates)[3 * i + q] = *in++;
+          store.real(Field::masses)[i] = *in++;
+          if (!sph) continue;
+          for (int q = 0; q < 3; ++q) hydro->predicted_velocities()[3 * i + q] = *in++;
+          store.integer(Field::time_bin)[i] = std::bit_cast<std::int64_t>(*in++);
+          store.integer(Field::step_begin)[i] = std::bit_cast<std::int64_t>(*in++);
+        } else if (phase == 1) {
+          store.real(Field::density)[i] = *in++;
+          store.real(Field::smoothing_length)[i] = *in++;
+          store.real(Field::grad_h_factor)[i] = *in++;
+          store.real(Field::velocity_divergence)[i] = *in++;
+          store.real(Field::velocity_curl)[i] = *in++;
+          hydro->predicted_entropies()[i] = *in++;
+        } else {
+          store.integer(Field::time_bin)[i] = std::bit_cast<std::int64_t>(*in++);
+          store.integer(Field::step_begin)[i] = std::bit_cast<std::int64_t>(*in++);
+          hydro->set_copy_woken(i, *in++ != 0.0);
+        }
+      }
+      if (!sph) continue;
+      if (phase == 0)
+        hydro->import_cell(c, store);
+      else if (phase == 1)
+        hydro->import_densities(c, store);
+      else
+        hydro->note_bins(c, store);
+    }
+  }
+  return n;
 }
 
 bool Simulation::rebuild_due() const {
   int due = steps_since_rebuild_ >= rebuild_interval_;
   for (std::size_t c = 0; c < cell_moved_.size() && !due; ++c)
     due = cell_moved_[c] > 0.5 * cells_.cells[cells_.top_level[c]].side;
+  if (ranks_ > 1) {
+    // The halo plan allowed for this much motion and growth of h (see halo.hpp).
+    const HaloOptions allowed;
+    for (std::size_t c = 0; c < cell_moved_.size() && !due; ++c) {
+      if (!local_cell_[c]) continue;
+      due =
+          cell_moved_[c] > allowed.motion_fraction * cells_.cells[cells_.top_level[c]].side ||
+          (hydro_ && hydro_->h_max(static_cast<int>(c)) > allowed.reach_factor * planned_h_max_[c]);
+    }
+  }
   int any = 0;
   MPI_Allreduce(&due, &any, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
   return any != 0;
 }
 
-// The SPH tasks keep their core time per cell (written by the cell's own task), for the
-// benchmark figures of the run summary; a clock read costs ~25 ns against microseconds of work.
+// Tasks keep their core time per kind and cell (each slot written by its one task): the cost
+// the domain decomposition balances, and the benchmark figures of the run summary; a clock
+// read costs ~25 ns against microseconds of work.
 template <typename Fn>
-tasks::TaskGraph::Body Simulation::timed_sph(int slot, int cell, Fn&& body) {
-  return [this, slot, cell, body = std::forward<Fn>(body)] {
+tasks::TaskGraph::Body Simulation::timed(tasks::TaskKind kind, int cell, Fn&& body) {
+  return [this, kind, cell, body = std::forward<Fn>(body)] {
     const auto start = std::chrono::steady_clock::now();
     const std::uint64_t n = body();
-    cell_sph_seconds_[slot][cell] +=
+    cell_seconds_[static_cast<int>(kind)][cell] +=
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
     return n;
   };
@@ -161,35 +457,64 @@ tasks::TaskGraph::Body Simulation::make_body(tasks::TaskKind kind, int cell) {
   using tasks::TaskKind;
   switch (kind) {
     case TaskKind::drift:
-      return [this, cell] { return drift_cell(cell); };
+      return timed(kind, cell, [this, cell] { return drift_cell(cell); });
     case TaskKind::gravity_tree:
-      return [this, cell] { return gravity_->build_cell(cell, state_.particles); };
+      return timed(kind, cell,
+                   [this, cell] { return gravity_->build_cell(cell, state_.particles); });
     case TaskKind::gravity_top:
       return [this] {
         gravity_->build_top(state_.particles);
         return std::uint64_t{1};
       };
     case TaskKind::gravity:
-      return [this, cell] { return gravity_cell(cell); };
+      return timed(kind, cell, [this, cell] { return gravity_cell(cell); });
     case TaskKind::density:
-      return timed_sph(0, cell, [this, cell] { return density_cell(cell); });
+      return timed(kind, cell, [this, cell] { return density_cell(cell); });
     case TaskKind::ghost:
-      return timed_sph(1, cell, [this, cell] { return ghost_cell(cell); });
+      return timed(kind, cell, [this, cell] { return ghost_cell(cell); });
     case TaskKind::force:
-      return timed_sph(2, cell, [this, cell] { return force_cell(cell); });
+      return timed(kind, cell, [this, cell] { return force_cell(cell); });
     case TaskKind::limiter:
-      return timed_sph(3, cell, [this, cell] { return limiter_cell(cell); });
+      return timed(kind, cell, [this, cell] { return limiter_cell(cell); });
     case TaskKind::kick2:
-      return [this, cell] { return kick2_cell(cell); };
+      return timed(kind, cell, [this, cell] { return kick2_cell(cell); });
     case TaskKind::statistics:
-      return [this, cell] { return statistics_cell(cell); };
+      return timed(kind, cell, [this, cell] { return statistics_cell(cell); });
     case TaskKind::time_step:
-      return [this, cell] { return time_step_cell(cell); };
+      return timed(kind, cell, [this, cell] { return time_step_cell(cell); });
     case TaskKind::kick1:
-      return [this, cell] { return kick1_cell(cell); };
+      return timed(kind, cell, [this, cell] { return kick1_cell(cell); });
+    case TaskKind::import_positions:
+      return [this, cell] { return unpack(peer_of(cell), 0); };
+    case TaskKind::import_densities:
+      return [this, cell] { return unpack(peer_of(cell), 1); };
+    case TaskKind::import_bins:
+      return [this, cell] { return unpack(peer_of(cell), 2); };
     default:
       return nullptr;
   }
+}
+
+tasks::TaskGraph::Start Simulation::make_message(tasks::TaskKind kind, int rank) {
+  using tasks::TaskKind;
+  const int phase = kind == TaskKind::send_positions || kind == TaskKind::receive_positions   ? 0
+                    : kind == TaskKind::send_densities || kind == TaskKind::receive_densities ? 1
+                                                                                              : 2;
+  const bool send = kind == TaskKind::send_positions || kind == TaskKind::send_densities ||
+                    kind == TaskKind::send_bins;
+  constexpr int kTag = 7100;  // + phase
+  return [this, rank, phase, send](std::function<void()> done) {
+    Peer& peer = peer_of(rank);
+    if (send) {
+      pack(peer, phase);
+      messages_->send(rank, kTag + phase, peer.outbox[phase].data(),
+                      peer.outbox[phase].size() * sizeof(double), std::move(done));
+      return static_cast<std::uint64_t>(peer.outbox[phase].size());
+    }
+    messages_->receive(rank, kTag + phase, peer.inbox[phase].data(),
+                       peer.inbox[phase].size() * sizeof(double), std::move(done));
+    return static_cast<std::uint64_t>(peer.inbox[phase].size());
+  };
 }
 
 bool Simulation::active(const ParticleStore& store, std::size_t i) const {
@@ -262,28 +587,28 @@ std::uint64_t Simulation::gravity_cell(int c) {
 std::uint64_t Simulation::drift_cell(int c) {
   const Cell& cell = cells_.cells[cells_.top_level[c]];
   const double dt = timeline_.time(now_) - timeline_.time(drifted_to_);
-  std::uint64_t work = 0;
+  if (dt != 0.0) {
+    double fastest = 0.0;
+    for (Species s : kAllSpecies) {
+      const int k = static_cast<int>(s);
+      ParticleStore& store = state_.particles[s];
+      const std::size_t b = cell.begin[k], e = cell.end[k];
+      if (b == e) continue;
+      const auto pos = store.real(Field::coordinates).subspan(3 * b, 3 * (e - b));
+      const auto vel = store.real(Field::velocities).subspan(3 * b, 3 * (e - b));
+      physics::drift(pos, vel, dt, periodic_box_);
+      fastest = std::max(fastest, physics::max_speed(vel));
+    }
+    cell_moved_[c] += fastest * dt;
+  }
   if (hydro_) {
-    // Predictions and the gas box are needed every step, the first (dt = 0) included.
+    // Predictions and the gas boxes (of the drifted positions) are needed every step, the
+    // first (dt = 0) included.
     const double t = timeline_.time(now_);
     ParticleStore& gas = state_.particles[Species::gas];
     hydro_->predict_cell(c, gas, dt, [&](std::size_t i) { return t - step_middle_time(gas, i); });
-    work = cell.count(Species::gas);
   }
-  if (dt == 0.0) return work;
-  double fastest = 0.0;
-  for (Species s : kAllSpecies) {
-    const int k = static_cast<int>(s);
-    ParticleStore& store = state_.particles[s];
-    const std::size_t b = cell.begin[k], e = cell.end[k];
-    if (b == e) continue;
-    const auto pos = store.real(Field::coordinates).subspan(3 * b, 3 * (e - b));
-    const auto vel = store.real(Field::velocities).subspan(3 * b, 3 * (e - b));
-    physics::drift(pos, vel, dt, periodic_box_);
-    fastest = std::max(fastest, physics::max_speed(vel));
-  }
-  cell_moved_[c] += fastest * dt;
-  return cell.count();
+  return dt != 0.0 ? cell.count() : (hydro_ ? cell.count(Species::gas) : 0);
 }
 
 std::uint64_t Simulation::kick2_cell(int c) {
@@ -455,6 +780,7 @@ StepReport Simulation::step_to(Tick tick, bool trace) {
   }
   if (hydro_) hydro_->begin_step(now_);
   graph_->run();
+  if (messages_ && messages_->failed()) fail("halo exchange: {}", messages_->error());
   if (trace) last_trace_ = profiler_.end_step();
   drifted_to_ = now_;
   ++steps_;
@@ -475,11 +801,15 @@ StepReport Simulation::step_to(Tick tick, bool trace) {
     for (int k = 0; k < 3; ++k) local.momentum[k] += t.momentum[k];
     local.mass += t.mass;
     active += static_cast<long long>(cell_active_[c]);
+    using tasks::TaskKind;
+    constexpr TaskKind kSph[4] = {TaskKind::density, TaskKind::ghost, TaskKind::force,
+                                  TaskKind::limiter};
+    for (int k = 0; k < 4; ++k) sph_task_seconds_[k] += cell_seconds_[static_cast<int>(kSph[k])][c];
+    for (auto& seconds : cell_seconds_) {
+      cell_cost_[c] += seconds[c];
+      seconds[c] = 0.0;
+    }
     if (hydro_) {
-      for (int k = 0; k < 4; ++k) {
-        sph_task_seconds_[k] += cell_sph_seconds_[k][c];
-        cell_sph_seconds_[k][c] = 0.0;
-      }
       const HydroCellWork& w = hydro_->work(static_cast<int>(c));
       hydro_work_.density_evaluations += w.density_evaluations;
       hydro_work_.density_pairs += w.density_pairs;
@@ -501,6 +831,17 @@ StepReport Simulation::step_to(Tick tick, bool trace) {
 
 Snapshot Simulation::snapshot_now() const {
   Snapshot out = state_;
+  if (copies_ > 0)  // only this rank's particles, not the copies of others'
+    for (Species s : kAllSpecies) {
+      const int k = static_cast<int>(s);
+      std::vector<std::size_t> own;
+      for (std::size_t c = 0; c < local_cell_.size(); ++c) {
+        if (!local_cell_[c]) continue;
+        const Cell& cell = cells_.cells[cells_.top_level[c]];
+        for (std::size_t i = cell.begin[k]; i < cell.end[k]; ++i) own.push_back(i);
+      }
+      out.particles[s].select(own);
+    }
   out.header.time = timeline_.time(now_);
   const double t = timeline_.time(now_);
   if (hydro_) {  // Acceleration is the total: gravity plus SPH

@@ -45,6 +45,11 @@ foreach(ranks 2 3)
     COMMAND ${STARDAG_MPIEXEC} -np ${ranks} $<TARGET_FILE:test_domain>)
   set_tests_properties(mpi.domain.np${ranks} PROPERTIES TIMEOUT 120 LABELS mpi)
 endforeach()
+foreach(ranks 1 2 3)
+  add_test(NAME mpi.messages.np${ranks}
+    COMMAND ${STARDAG_MPIEXEC} -np ${ranks} $<TARGET_FILE:test_messages>)
+  set_tests_properties(mpi.messages.np${ranks} PROPERTIES TIMEOUT 120 LABELS mpi)
+endforeach()
 
 # End-to-end tests drive build/bin/stardag like a user does.
 set(STARDAG_E2E_ENV "STARDAG=$<TARGET_FILE:stardag>;STARDAG_SOURCE=${CMAKE_SOURCE_DIR};PYTHON=${Python3_EXECUTABLE}")
@@ -91,6 +96,13 @@ stardag_e2e_test(mpi.run_on_several_ranks mpi_run.py)
 set_property(TEST mpi.run_on_several_ranks APPEND PROPERTY ENVIRONMENT "MPIEXEC=${MPIEXEC_EXECUTABLE}")
 set_property(TEST mpi.run_on_several_ranks PROPERTY TIMEOUT 300)
 set_property(TEST mpi.run_on_several_ranks APPEND PROPERTY LABELS mpi)
+# The distributed engine against one rank: halo exchange, domains, METIS, failures.
+foreach(case IN ITEMS sedov gravity evrard failure)
+  stardag_e2e_test(mpi.physics_${case} mpi_physics.py ${case})
+  set_property(TEST mpi.physics_${case} APPEND PROPERTY ENVIRONMENT "MPIEXEC=${MPIEXEC_EXECUTABLE}")
+  set_property(TEST mpi.physics_${case} PROPERTY TIMEOUT 300)
+  set_property(TEST mpi.physics_${case} APPEND PROPERTY LABELS mpi)
+endforeach()
 
 # Benchmarks (Google Benchmark) are built but never run by ctest: run them on purpose,
 # e.g. build/bin/bench_scheduling. Each tests/benchmarks/bench_*.cpp is one executable.

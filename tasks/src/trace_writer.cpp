@@ -88,7 +88,8 @@ bool in_graph(const TaskEvent& e, std::size_t num_nodes) {
 
 // What the writers show of each node: its measured time, runs, and first start and thread.
 struct NodeTotals {
-  std::int64_t ns = 0;  // summed in integers, so files carry exact sums
+  std::int64_t ns = 0;         // summed in integers, so files carry exact sums
+  std::int64_t flight_ns = 0;  // messages: from start to completion
   double seconds() const { return 1e-9 * static_cast<double>(ns); }
   int runs = 0;
   std::int64_t start_ns = 0;
@@ -104,10 +105,34 @@ std::vector<NodeTotals> node_timings(const StepTrace& trace, std::size_t num_nod
       t.start_ns = e.start_ns;
       t.thread = e.thread;
     }
-    t.ns += e.end_ns - e.start_ns;
+    // A message's flight is no thread's work: its duration counts as zero.
+    (is_message(e.kind) ? t.flight_ns : t.ns) += e.end_ns - e.start_ns;
     ++t.runs;
   }
   return timings;
+}
+
+// The part of the message flights during which some task ran, over their total time: the
+// union of the task intervals, intersected with each flight.
+double hidden_fraction(std::vector<std::pair<std::int64_t, std::int64_t>>& busy,
+                       const std::vector<std::pair<std::int64_t, std::int64_t>>& flights) {
+  std::sort(busy.begin(), busy.end());
+  std::vector<std::pair<std::int64_t, std::int64_t>> merged;
+  for (const auto& b : busy) {
+    if (!merged.empty() && b.first <= merged.back().second)
+      merged.back().second = std::max(merged.back().second, b.second);
+    else
+      merged.push_back(b);
+  }
+  double total = 0.0, hidden = 0.0;
+  for (const auto& [start, end] : flights) {
+    total += static_cast<double>(end - start);
+    auto it = std::lower_bound(merged.begin(), merged.end(), std::make_pair(start, start),
+                               [](const auto& a, const auto& b) { return a.second < b.first; });
+    for (; it != merged.end() && it->first < end; ++it)
+      hidden += static_cast<double>(std::min(end, it->second) - std::max(start, it->first));
+  }
+  return total > 0.0 ? hidden / total : 1.0;
 }
 
 }  // namespace
@@ -119,7 +144,8 @@ std::string_view kind_color(TaskKind kind) {
 std::vector<double> node_seconds(const StepTrace& trace, std::size_t num_nodes) {
   std::vector<double> seconds(num_nodes, 0.0);
   for (const TaskEvent& e : trace.events) {
-    if (in_graph(e, num_nodes)) seconds[static_cast<std::size_t>(e.node)] += event_seconds(e);
+    if (in_graph(e, num_nodes) && !is_message(e.kind))
+      seconds[static_cast<std::size_t>(e.node)] += event_seconds(e);
   }
   return seconds;
 }
@@ -133,8 +159,16 @@ StepSummary summarize(const StepTrace& trace, const GraphRecord& graph) {
   s.tasks_per_kind.assign(task_kinds().size(), 0);
   s.work_per_kind.assign(task_kinds().size(), 0.0);
   double lone_task = 0.0;  // the longest task outside the graph
+  std::vector<std::pair<std::int64_t, std::int64_t>> busy, flights;
   for (const TaskEvent& e : trace.events) {
     const double seconds = event_seconds(e);
+    if (is_message(e.kind)) {
+      s.message_seconds += seconds;
+      flights.emplace_back(e.start_ns, e.end_ns);
+      ++s.tasks_per_kind[kind_index(e.kind)];
+      continue;
+    }
+    busy.emplace_back(e.start_ns, e.end_ns);
     s.work += seconds;
     const std::size_t k = kind_index(e.kind);
     if (k < s.tasks_per_kind.size()) {
@@ -144,6 +178,7 @@ StepSummary summarize(const StepTrace& trace, const GraphRecord& graph) {
     if (!in_graph(e, graph.nodes.size())) lone_task = std::max(lone_task, seconds);
   }
   s.span = std::max(critical_path(graph, node_seconds(trace, graph.nodes.size())), lone_task);
+  s.hidden_fraction = hidden_fraction(busy, flights);
   s.wall = trace.wall_seconds;
   s.efficiency = s.threads > 0 && s.wall > 0.0 ? s.work / (s.threads * s.wall) : 0.0;
   s.speedup_bound = s.span > 0.0 ? s.work / s.span : 0.0;
@@ -161,7 +196,7 @@ std::string summary_csv_header() {
   for (const TaskKindInfo& info : task_kinds()) out += ",tasks_" + std::string(info.name);
   out += ",work,span,wall,efficiency,speedup_bound";
   for (const TaskKindInfo& info : task_kinds()) out += ",work_" + std::string(info.name);
-  out += '\n';
+  out += ",message_seconds,hidden_fraction\n";
   return out;
 }
 
@@ -186,8 +221,37 @@ std::string summary_csv_row(const StepSummary& s) {
     out += ',';
     append_double(out, k < s.work_per_kind.size() ? s.work_per_kind[k] : 0.0);
   }
+  for (const double value : {s.message_seconds, s.hidden_fraction}) {
+    out += ',';
+    append_double(out, value);
+  }
   out += '\n';
   return out;
+}
+
+// Trace rows of a step's events: a task's thread; messages, which overlap one another, on
+// rows of their own (kMessageRows + k), each message on the first row free when it starts.
+constexpr std::int32_t kMessageRows = 1000;
+std::vector<std::int32_t> event_rows(const StepTrace& trace) {
+  std::vector<std::int32_t> rows(trace.events.size());
+  std::vector<std::size_t> messages;
+  for (std::size_t i = 0; i < trace.events.size(); ++i) {
+    rows[i] = trace.events[i].thread;
+    if (is_message(trace.events[i].kind)) messages.push_back(i);
+  }
+  std::sort(messages.begin(), messages.end(), [&](std::size_t a, std::size_t b) {
+    return trace.events[a].start_ns < trace.events[b].start_ns;
+  });
+  std::vector<std::int64_t> row_free;  // when each message row's last message ended
+  for (const std::size_t i : messages) {
+    const TaskEvent& e = trace.events[i];
+    std::size_t row = 0;
+    while (row < row_free.size() && row_free[row] > e.start_ns) ++row;
+    if (row == row_free.size()) row_free.push_back(0);
+    row_free[row] = e.end_ns;
+    rows[i] = kMessageRows + static_cast<std::int32_t>(row);
+  }
+  return rows;
 }
 
 std::string chrome_trace_json(std::span<const StepTrace> ranks) {
@@ -219,15 +283,18 @@ std::string chrome_trace_json(std::span<const StepTrace> ranks) {
                           {"pid", trace.rank},
                           {"args", {{"sort_index", trace.rank}}}}
                .dump();
-    std::set<std::int32_t> threads;
-    for (const TaskEvent& e : trace.events) threads.insert(e.thread);
+    const std::vector<std::int32_t> rows = event_rows(trace);
+    const std::set<std::int32_t> threads(rows.begin(), rows.end());
     for (const std::int32_t thread : threads) {
       separate();
+      const std::string name = thread >= kMessageRows
+                                   ? "messages " + std::to_string(thread - kMessageRows)
+                                   : "thread " + std::to_string(thread);
       out += nlohmann::json{{"name", "thread_name"},
                             {"ph", "M"},
                             {"pid", trace.rank},
                             {"tid", thread},
-                            {"args", {{"name", "thread " + std::to_string(thread)}}}}
+                            {"args", {{"name", name}}}}
                  .dump();
       separate();
       out += nlohmann::json{{"name", "thread_sort_index"},
@@ -241,7 +308,9 @@ std::string chrome_trace_json(std::span<const StepTrace> ranks) {
 
   // The tasks, written by hand: a step may have 10^5 of them, too many for a DOM.
   for (const StepTrace& trace : ranks) {
-    for (const TaskEvent& e : trace.events) {
+    const std::vector<std::int32_t> rows = event_rows(trace);
+    for (std::size_t i = 0; i < trace.events.size(); ++i) {
+      const TaskEvent& e = trace.events[i];
       const std::size_t k = kind_index(e.kind);
       const std::string& kind = k < kind_names.size() ? kind_names[k] : kind_names.front();
       separate();
@@ -260,7 +329,7 @@ std::string chrome_trace_json(std::span<const StepTrace> ranks) {
       out += ",\"pid\":";
       append_int(out, trace.rank);
       out += ",\"tid\":";
-      append_int(out, e.thread);
+      append_int(out, rows[i]);
       out += ",\"args\":{\"cell\":";
       append_int(out, e.cell);
       out += ",\"particles\":";
@@ -417,6 +486,8 @@ std::string graph_json(const GraphRecord& graph, const StepTrace& trace) {
     append_int(out, t.runs);
     out += ",\"duration_us\":";
     append_us(out, t.ns);
+    out += ",\"flight_us\":";
+    append_us(out, t.flight_ns);
     out += ",\"start_us\":";
     append_us(out, t.runs > 0 ? t.start_ns - trace.start_ns : 0);
     out += ",\"thread\":";

@@ -28,7 +28,13 @@
 namespace stardag::tasks {
 namespace {
 
-TaskKind kind_of(std::size_t i) { return static_cast<TaskKind>(i % task_kinds().size()); }
+// Kinds of ordinary tasks (messages are traced apart), in turn.
+TaskKind kind_of(std::size_t i) {
+  std::vector<TaskKind> tasks;
+  for (const TaskKindInfo& info : task_kinds())
+    if (!is_message(info.kind)) tasks.push_back(info.kind);
+  return tasks[i % tasks.size()];
+}
 
 std::vector<std::string> split(const std::string& line, char separator) {
   std::vector<std::string> fields;

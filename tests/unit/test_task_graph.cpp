@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 #include <tbb/global_control.h>
 
+#include <algorithm>
 #include <atomic>
 #include <stdexcept>
 #include <string>
@@ -72,10 +73,28 @@ TaskGraph::Body counting_body(std::atomic<int>& sequence, std::vector<int>& when
   };
 }
 
+StepGraphOptions options(bool gravity, bool hydro) {
+  StepGraphOptions o;
+  o.gravity = gravity;
+  o.hydro = hydro;
+  return o;
+}
+
+TaskGraph::Body no_work(TaskKind, int) {
+  return [] { return std::uint64_t{0}; };
+}
+
+TaskGraph::Start no_message(TaskKind, int) {
+  return [](TaskGraph::Done done) {
+    done();
+    return std::uint64_t{0};
+  };
+}
+
 TEST(StepGraph, HasEveryDependencyTheKindsDeclareAndNoCycle) {
   Profiler profiler;
   TaskGraph g(profiler);
-  build_step_graph(g, 6, {.gravity = true},
+  build_step_graph(g, 6, options(true, false),
                    [](TaskKind, int) { return TaskGraph::Body([] { return 0ull; }); });
   EXPECT_EQ(g.size(), 6u * 7u + 1u);
   const auto missing = missing_dependencies(g);
@@ -86,12 +105,51 @@ TEST(StepGraph, WithSphEveryDependencyHoldsAndNoCycle) {
   for (const bool gravity : {false, true}) {
     Profiler profiler;
     TaskGraph g(profiler);
-    build_step_graph(g, 6, {.gravity = gravity, .hydro = true},
+    build_step_graph(g, 6, options(gravity, true),
                      [](TaskKind, int) { return TaskGraph::Body([] { return 0ull; }); });
     // Per cell: 5 of the step, 4 of SPH (+2 of gravity); 4 hubs (+ the top tree).
     EXPECT_EQ(g.size(), gravity ? 6u * 11u + 5u : 6u * 9u + 4u);
     const auto missing = missing_dependencies(g);
     EXPECT_TRUE(missing.empty()) << missing.size() << " missing, e.g. " << missing.front();
+  }
+}
+
+// A rank's graph with copies of two other ranks' cells: the exchange nodes must order every
+// import before its readers and every send after the tasks that make what it carries.
+// (Peers are numbered apart from the cells: the checker tells cells by number.)
+TEST(StepGraph, DistributedEveryDependencyHoldsAndNoCycle) {
+  for (const bool gravity : {false, true}) {
+    Profiler profiler;
+    TaskGraph g(profiler);
+    StepGraphOptions o = options(gravity, true);
+    o.local = {1, 1, 0, 0, 1, 0};
+    o.peers = {{10, {0, 1}, {2, 3}}, {11, {1, 4}, {5}}};
+    build_step_graph(g, 6, o, no_work, no_message);
+    // 3 local cells x (5 + 4 SPH + 2 gravity), 4 hubs (+ top and 3 copy trees), 2 peers x 9.
+    EXPECT_EQ(g.size(), gravity ? 3u * 11u + 5u + 3u + 18u : 3u * 9u + 4u + 18u);
+    // The kinds table says sends read every cell: they read only the cells they carry, and
+    // never the copies the imports write.
+    std::vector<std::string> missing;
+    for (const std::string& m : missing_dependencies(g)) {
+      const std::size_t arrow = m.find(" -> ");
+      const std::string before = m.substr(0, arrow), after = m.substr(arrow + 4);
+      const int cell = std::stoi(before.substr(before.find('(') + 1));
+      const int target = std::stoi(after.substr(after.find('(') + 1));
+      bool real = true;
+      if (after.starts_with("send_")) {
+        real = before.starts_with("import_") ? false : true;
+        for (const auto& peer : o.peers)
+          if (peer.peer == target && !before.starts_with("import_"))
+            real = std::find(peer.send_cells.begin(), peer.send_cells.end(), cell) !=
+                   peer.send_cells.end();
+      }
+      if (before.starts_with("send_") && after.starts_with("import_")) real = false;
+      if (real) missing.push_back(m);
+    }
+    std::string all;
+    for (const auto& m : missing) all += m + "; ";
+    EXPECT_TRUE(missing.empty()) << missing.size() << " missing: " << all;
+    for (int run = 0; run < 3; ++run) g.run();  // messages complete at once: no deadlock
   }
 }
 
@@ -130,7 +188,7 @@ TEST(StepGraph, RunsEveryTaskAfterItsPredecessorsOnManyThreads) {
   Profiler profiler;
   TaskGraph g(profiler);
   int slot = 0;
-  build_step_graph(g, cells, {.gravity = true},
+  build_step_graph(g, cells, options(true, false),
                    [&](TaskKind, int) { return counting_body(sequence, when, slot++); });
   for (int repeat = 0; repeat < 3; ++repeat) {  // the graph re-arms itself
     sequence = 0;

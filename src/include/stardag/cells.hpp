@@ -4,6 +4,7 @@
 // `max_particles`; those leaves are the top-level cells, the units of work of the step graph.
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <span>
 #include <vector>
 
@@ -44,9 +45,14 @@ std::vector<std::uint64_t> particle_keys(const ParticleStore& store, const Integ
 std::array<std::vector<std::uint64_t>, kNumSpecies> sort_by_key(Particles& particles,
                                                                 const IntegerFrame& frame);
 
+// Says whether a cell whose particles' keys span [first, last] must split whatever its count
+// (a distributed run: no top-level cell may hold particles of two ranks' domains).
+using MustSplit = std::function<bool(std::uint64_t first, std::uint64_t last)>;
+
 // The tree of the sorted particles (positions must be those the keys were made from).
 CellTree build_cell_tree(const Particles& particles,
                          const std::array<std::vector<std::uint64_t>, kNumSpecies>& keys,
-                         const IntegerFrame& frame, std::size_t max_particles);
+                         const IntegerFrame& frame, std::size_t max_particles,
+                         const MustSplit& must_split = nullptr);
 
 }  // namespace stardag

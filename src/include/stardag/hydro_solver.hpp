@@ -15,6 +15,7 @@
 #include <limits>
 #include <memory>
 #include <mutex>
+#include <span>
 #include <vector>
 
 #include "stardag/cells.hpp"
@@ -75,6 +76,18 @@ class HydroSolver {
 
   const HydroCellWork& work(int cell) const { return work_[cell]; }
 
+  // Distributed runs. A cell holding copies of another rank's gas gets its data from messages:
+  // positions, predicted velocities and entropies and bins (then import_cell makes its chunks,
+  // boxes and start bins), final densities (then import_densities its reach), new bins and
+  // whether the owner woke them in the last step (then note_bins).
+  void import_cell(int cell, const ParticleStore& gas);
+  void import_densities(int cell, const ParticleStore& gas);
+  std::span<double> predicted_velocities() { return predicted_velocities_; }
+  std::span<double> predicted_entropies() { return predicted_entropies_; }
+  bool woken(int cell) const { return cell_state_[cell].woken; }
+  void set_copy_woken(std::size_t i, bool woken) { copy_woken_[i] = woken; }
+  double h_max(int cell) const { return cell_state_[cell].h_max; }
+
   // u = A rho^(gamma-1) / (gamma-1) of gas particle i, remembered with its (A, rho): gas whose
   // entropy and density did not change since the last call (most of a sleeping medium) costs
   // no pow. Only the task of i's cell may call it.
@@ -117,6 +130,8 @@ class HydroSolver {
   };
   void ensure_boxes();
   void ensure_reach();
+  // The largest h of each chunk of the cell and of the cell.
+  static void set_reach(CellState& state, std::span<const double> h);
   void ensure_changed();
 
   physics::hydro::IndexRange gas_range(int cell) const;
@@ -170,6 +185,7 @@ class HydroSolver {
   std::vector<double> predicted_entropies_;
   std::vector<double> pressure_terms_, sound_speeds_, balsara_;
   std::vector<int> wake_bins_;
+  std::vector<std::uint8_t> copy_woken_;  // copies of other ranks' gas: woken in the last step
   struct Memo {
     double entropy = std::numeric_limits<double>::quiet_NaN();  // NaN: never equal, so unset
     double density = std::numeric_limits<double>::quiet_NaN();

@@ -120,6 +120,8 @@ class ParticleStore {
 
   // Reorder all columns so that new position j holds old particle order[j].
   void permute(std::span<const std::size_t> order);
+  // Keep only the particles order[0], order[1], ... in that order.
+  void select(std::span<const std::size_t> order);
   // Append the particles of another store of the same species.
   void append(const ParticleStore& other);
 

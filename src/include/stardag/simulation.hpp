@@ -4,14 +4,18 @@
 // particle's step ends (or an output time falls).
 #include <array>
 #include <memory>
+#include <string>
 #include <vector>
 
 #include "stardag/cells.hpp"
 #include "stardag/config.hpp"
 #include "stardag/diagnostics.hpp"
+#include "stardag/domain.hpp"
 #include "stardag/gravity_solver.hpp"
+#include "stardag/halo.hpp"
 #include "stardag/hydro_solver.hpp"
 #include "stardag/snapshot.hpp"
+#include "stardag/tasks/messages.hpp"
 #include "stardag/tasks/task_graph.hpp"
 #include "stardag/timeline.hpp"
 
@@ -57,13 +61,42 @@ class Simulation {
   // Particle updates (active particles summed over steps, all ranks).
   long long updates() const { return updates_; }
   long long steps() const { return steps_; }
+  // Distributed runs: the largest rank's measured cost over the mean at the last rebuild (1 on
+  // one rank), how many rebuilds chose new domains, and the copies of other ranks' particles
+  // held here.
+  double imbalance() const { return imbalance_; }
+  int rebalances() const { return rebalances_; }
+  std::size_t copies() const { return copies_; }
 
  private:
+  // The halo exchange with one other rank (see halo.hpp): the cells whose data go there and
+  // the cells here that copy its cells, with a message buffer per phase (positions,
+  // densities, bins).
+  struct Peer {
+    int rank = 0;
+    std::vector<int> send_cells, receive_cells;
+    std::array<std::vector<double>, 3> outbox, inbox;
+  };
+
   void rebuild();
   bool rebuild_due() const;
+  // Rebuild steps of a distributed run: drop the copies, choose the domains (anew when the
+  // measured imbalance demands it) and move particles to their owners; import the halo.
+  void keep_own_particles(std::array<std::vector<double>, kNumSpecies>& costs);
+  void decompose(const std::array<std::vector<double>, kNumSpecies>& costs);
+  std::vector<std::vector<KeyRange>> import_copies(
+      std::array<std::vector<std::uint64_t>, kNumSpecies>& keys);
+  void make_peers(const std::vector<std::vector<KeyRange>>& sent,
+                  const std::array<std::vector<std::uint64_t>, kNumSpecies>& keys);
   tasks::TaskGraph::Body make_body(tasks::TaskKind kind, int cell);
+  tasks::TaskGraph::Start make_message(tasks::TaskKind kind, int peer);
   template <typename Fn>
-  tasks::TaskGraph::Body timed_sph(int slot, int cell, Fn&& body);
+  tasks::TaskGraph::Body timed(tasks::TaskKind kind, int cell, Fn&& body);
+  // Message payloads: what phase `phase` carries of one particle, packed or unpacked.
+  std::size_t payload_size(int phase, const std::vector<int>& cells) const;
+  void pack(Peer& peer, int phase);
+  std::uint64_t unpack(Peer& peer, int phase);
+  Peer& peer_of(int rank);
 
   // Work of one cell, run by its tasks.
   std::uint64_t drift_cell(int cell);
@@ -94,6 +127,17 @@ class Simulation {
   std::size_t cell_max_particles_;
   long long rebuild_interval_;
   std::array<double, 3> periodic_box_{};  // zero for open boundaries
+  int rank_ = 0, ranks_ = 1;
+  MPI_Comm comm_ = MPI_COMM_NULL;  // a duplicate of the world's, for the halo messages
+  std::string domain_method_;
+  double imbalance_threshold_;
+  int domain_level_;
+  double memory_cap_;
+  Domains domains_;
+  double imbalance_ = 1.0;
+  int rebalances_ = 0;
+  std::size_t copies_ = 0;
+  std::array<bool, kNumSpecies> exchanged_{};  // species whose copies the halo holds
 
   std::optional<GravitySolver> gravity_;
   std::optional<HydroSolver> hydro_;
@@ -109,10 +153,16 @@ class Simulation {
   std::vector<Tick> cell_next_tick_;
   std::vector<double> cell_moved_;  // bound on how far its particles moved since the rebuild
   std::vector<std::uint64_t> cell_active_;
+  std::vector<char> local_cell_;       // this rank's cells (the others hold copies)
+  std::vector<double> planned_h_max_;  // the cell's largest h when the halo was planned
+  std::vector<double> cell_cost_;      // measured task seconds since the rebuild
+  std::vector<Peer> peers_;
+  std::unique_ptr<tasks::MessageThread> messages_;
 
   HydroCellWork hydro_work_;
   std::array<double, 4> sph_task_seconds_{};
-  std::array<std::vector<double>, 4> cell_sph_seconds_;  // per cell, this step
+  // Per kind and cell, the task's seconds this step (each slot written by one task).
+  std::array<std::vector<double>, tasks::kNumTaskKinds> cell_seconds_;
   long long updates_ = 0;
   Tick now_ = 0;
   Tick drifted_to_ = 0;

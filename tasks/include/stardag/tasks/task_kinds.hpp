@@ -10,23 +10,32 @@
 namespace stardag::tasks {
 
 enum class TaskKind : int {
-  sort,          // rebuild: Peano-Hilbert keys and sort (a graph of its own, run at rebuilds)
-  drift,         // positions of a cell to the current time, gas predictions
-  drifted,       // hub: every cell has drifted
-  density,       // SPH density loop of the cell's active gas at the predicted h
-  ghost,         // smoothing-length iteration of what density left unconverged
-  ghosted,       // hub: every cell's densities are final
-  force,         // SPH accelerations and entropy rates of the cell's active gas
-  gravity_tree,  // the gravity trees of a cell's particles, with multipoles
-  gravity_top,   // the top tree above the cells' trees (joins them: a hub with work)
-  gravity,       // tree walk (or direct sum) for the cell's active particles
-  kick2,         // closing half kick of the cell's active particles
-  statistics,    // the cell's energies, momentum and mass at the synchronised time
-  time_step,     // new individual time steps of the cell's active particles
-  time_stepped,  // hub: every cell has its new time steps
-  limiter,       // time-bin limiter: which gas must take shorter steps than its neighbours'
-  limited,       // hub: every limiter has read the bins
-  kick1,         // opening half kick of the cell's active particles; limiter wake-ups
+  sort,               // rebuild: Peano-Hilbert keys and sort (a graph of its own, run at rebuilds)
+  drift,              // positions of a cell to the current time, gas predictions
+  send_positions,     // message to a rank: drifted positions and gas predictions of its halo
+  receive_positions,  // message from a rank: the same for the copies of its cells held here
+  import_positions,   // the received positions into the copies; their gas boxes
+  drifted,            // hub: every cell has drifted
+  density,            // SPH density loop of the cell's active gas at the predicted h
+  ghost,              // smoothing-length iteration of what density left unconverged
+  send_densities,     // message to a rank: final densities of its halo
+  receive_densities,  // message from a rank: densities of the copies held here
+  import_densities,   // the received densities into the copies; their reach
+  ghosted,            // hub: every cell's densities are final
+  force,              // SPH accelerations and entropy rates of the cell's active gas
+  gravity_tree,       // the gravity trees of a cell's particles, with multipoles
+  gravity_top,        // the top tree above the cells' trees (joins them: a hub with work)
+  gravity,            // tree walk (or direct sum) for the cell's active particles
+  kick2,              // closing half kick of the cell's active particles
+  statistics,         // the cell's energies, momentum and mass at the synchronised time
+  time_step,          // new individual time steps of the cell's active particles
+  send_bins,          // message to a rank: new time bins of its halo
+  receive_bins,       // message from a rank: time bins of the copies held here
+  import_bins,        // the received bins into the copies, for the limiter
+  time_stepped,       // hub: every cell has its new time steps
+  limiter,            // time-bin limiter: which gas must take shorter steps than its neighbours'
+  limited,            // hub: every limiter has read the bins
+  kick1,              // opening half kick of the cell's active particles; limiter wake-ups
   count_
 };
 inline constexpr int kNumTaskKinds = static_cast<int>(TaskKind::count_);
@@ -65,6 +74,12 @@ struct TaskKindInfo {
 };
 
 std::span<const TaskKindInfo> task_kinds();
+// Sends and receives: their events span a message's flight, not work of a thread.
+constexpr bool is_message(TaskKind kind) {
+  return kind == TaskKind::send_positions || kind == TaskKind::receive_positions ||
+         kind == TaskKind::send_densities || kind == TaskKind::receive_densities ||
+         kind == TaskKind::send_bins || kind == TaskKind::receive_bins;
+}
 const TaskKindInfo& task_kind_info(TaskKind kind);
 
 }  // namespace stardag::tasks

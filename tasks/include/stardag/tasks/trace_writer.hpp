@@ -33,9 +33,14 @@ struct StepSummary {
   double wall = 0.0;           // the step's wall time, seconds
   double efficiency = 0.0;     // work / (threads * wall)
   double speedup_bound = 0.0;  // work / span: no number of threads can beat it
+  // Messages (sends and receives, not counted in work or span): their summed flight time,
+  // and the fraction of it during which some thread of the rank was computing.
+  double message_seconds = 0.0;
+  double hidden_fraction = 1.0;
 };
 
-// Measured seconds per graph node (summed if a node ran more than once; 0 if it did not run).
+// Measured seconds per graph node (summed if a node ran more than once; 0 if it did not run;
+// 0 for messages, which occupy no thread).
 // Events of no node (node < 0 or >= num_nodes) are left out.
 std::vector<double> node_seconds(const StepTrace& trace, std::size_t num_nodes);
 

@@ -1,0 +1,167 @@
+"""The distributed engine gives the physics of one rank: the same run on 1, 2 and 3 ranks
+(Peano-Hilbert domains, or METIS) keeps every particle once, and
+  sedov:    hydro only, positions and densities agree to 1e-10 relative;
+  gravity:  a Plummer sphere's accelerations agree within the tree's force error;
+  evrard:   SPH with gravity, positions, densities and accelerations close after many steps;
+  failure:  an error on one rank ends every rank with one error line, no hang.
+Usage: mpi_physics.py CASE"""
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import h5py
+import numpy as np
+
+from harness import STARDAG, check, cleanup, workdir, write
+
+MPIEXEC = os.environ.get("MPIEXEC", "mpirun")
+UNITS = "units: {length_cm: 1, mass_g: 1, velocity_cm_s: 1, gravitational_constant: 1}\n"
+
+
+def mpirun(ranks, args, cwd, timeout=240):
+    proc = subprocess.run([MPIEXEC, "--oversubscribe", "--allow-run-as-root", "-np", str(ranks),
+                           STARDAG, *map(str, args)], cwd=cwd, capture_output=True, text=True,
+                          timeout=timeout)
+    return proc.returncode, proc.stdout, proc.stderr
+
+
+def load(path, part, fields):
+    with h5py.File(path, "r") as f:
+        g = f[part]
+        ids = g["ParticleIDs"][...]
+        order = np.argsort(ids)
+        out = {k: g[k][...][order] for k in fields}
+        out["ParticleIDs"] = ids[order]
+        return out
+
+
+def run_on(ranks, cfg, cwd, name, *sets):
+    args = ["run", cfg, "--threads", "1", "--set", f"output.directory={name}"]
+    for s in sets:
+        args += ["--set", s]
+    code, out, err = mpirun(ranks, args, cwd)
+    check(code == 0, f"{name} ({ranks} ranks) failed: {err[-2000:]}")
+    return Path(cwd, name), out
+
+
+def relative(a, b, scale):
+    return np.max(np.abs(a - b)) / scale
+
+
+def conserved(ref, got, name):
+    check(np.array_equal(ref["ParticleIDs"], got["ParticleIDs"]),
+          f"{name}: particle IDs differ (lost or duplicated: {len(ref['ParticleIDs'])} vs "
+          f"{len(got['ParticleIDs'])})")
+    check(abs(got["Masses"].sum() - ref["Masses"].sum()) <= 1e-12 * ref["Masses"].sum(),
+          f"{name}: total mass differs")
+
+
+def case_sedov(cwd):
+    cfg = write(Path(cwd, "sedov.yaml"), UNITS + """ics: {generator: sedov, n: 16, energy: 1,
+  injection_particles: 33, pressure: 1.0e-6}
+time: {end: 0.02}
+hydro: {gamma: 1.6666666666666667}
+gravity: {enabled: false}
+output: {times: [0.01, 0.02]}
+tasks: {cell_max_particles: 64}
+""")
+    fields = ("Coordinates", "Density", "Masses", "SmoothingLength", "InternalEnergy")
+    one, _ = run_on(1, cfg, cwd, "np1")
+    runs = [(2, "np2", ()), (3, "np3", ()), (3, "metis3", ("domain.method=metis",)),
+            (2, "level2", ("domain.level=2",))]
+    for ranks, name, sets in runs:
+        many, out = run_on(ranks, cfg, cwd, name, *sets)
+        for snap in ("snapshot_0001.hdf5", "snapshot_0002.hdf5"):
+            ref = load(one / snap, "PartType0", fields)
+            got = load(many / snap, "PartType0", fields)
+            conserved(ref, got, f"{name} {snap}")
+            d = ref["Coordinates"] - got["Coordinates"]
+            d -= np.round(d)  # periodic unit box
+            dx = np.max(np.abs(d))
+            drho = np.max(np.abs(got["Density"] / ref["Density"] - 1))
+            du = np.max(np.abs(got["InternalEnergy"] - ref["InternalEnergy"])) / \
+                np.max(ref["InternalEnergy"])
+            print(f"{name} {snap}: max |dx| {dx:.2e}, max |drho/rho| {drho:.2e}, "
+                  f"max |du|/u_max {du:.2e}")
+            check(dx < 1e-10, f"{name} {snap}: positions differ by {dx:.3e}")
+            check(drho < 1e-10, f"{name} {snap}: densities differ by {drho:.3e}")
+            check(du < 1e-10, f"{name} {snap}: internal energies differ by {du:.3e}")
+    print("ok: Sedov on 2 and 3 ranks (Peano-Hilbert and METIS) = 1 rank to 1e-10")
+
+
+def case_gravity(cwd):
+    cfg = write(Path(cwd, "plummer.yaml"), UNITS + """ics: {generator: plummer, particles: 3000,
+  periodic: false}
+time: {end: 0.05, max_step: 0.01}
+gravity: {softening: 0.02}
+output: {times: [0.05], accelerations: true}
+tasks: {cell_max_particles: 100}
+""")
+    fields = ("Coordinates", "Acceleration", "Masses")
+    one, _ = run_on(1, cfg, cwd, "np1", "gravity.solver=direct")
+    exact = load(one / "snapshot_0000.hdf5", "PartType1", fields)
+    norm = np.linalg.norm(exact["Acceleration"], axis=1)
+    tree1, _ = run_on(1, cfg, cwd, "tree1")
+    for ranks, name, sets in [(1, "tree1", None), (2, "np2", ()), (3, "np3", ()),
+                              (3, "metis3", ("domain.method=metis",))]:
+        many = tree1 if sets is None else run_on(ranks, cfg, cwd, name, *sets)[0]
+        got = load(many / "snapshot_0000.hdf5", "PartType1", fields)
+        conserved(exact, got, name)
+        err = np.linalg.norm(got["Acceleration"] - exact["Acceleration"], axis=1) / norm
+        med, p99 = np.median(err), np.percentile(err, 99)
+        print(f"{name}: |da|/|a| against direct summation: median {med:.2e}, 99th {p99:.2e}")
+        # Gadget-2's relative criterion at tolerance 0.005 (docs/gravity.md: median ~1e-3).
+        check(med < 2e-3 and p99 < 1e-2, f"{name}: force errors {med:.2e} / {p99:.2e}")
+        end = load(many / "snapshot_0001.hdf5", "PartType1", fields)
+        ref = load(tree1 / "snapshot_0001.hdf5", "PartType1", fields)
+        conserved(ref, end, name + " at the end")
+        dx = np.max(np.abs(end["Coordinates"] - ref["Coordinates"]))
+        check(dx < 1e-4, f"{name}: positions after 5 steps differ by {dx:.2e}")
+    print("ok: tree forces on 2 and 3 ranks within the tolerance of direct summation")
+
+
+def case_evrard(cwd):
+    cfg = write(Path(cwd, "evrard.yaml"), UNITS + """ics: {generator: evrard, n: 12, periodic: false}
+time: {end: 0.3}
+gravity: {softening: 0.01}
+output: {times: [0.3], accelerations: true}
+tasks: {cell_max_particles: 100}
+""")
+    fields = ("Coordinates", "Density", "Masses", "Acceleration")
+    one, _ = run_on(1, cfg, cwd, "np1")
+    ref = load(one / "snapshot_0001.hdf5", "PartType0", fields)
+    for ranks in (2, 3):
+        many, _ = run_on(ranks, cfg, cwd, f"np{ranks}")
+        got = load(many / "snapshot_0001.hdf5", "PartType0", fields)
+        conserved(ref, got, f"np{ranks}")
+        dx = np.median(np.linalg.norm(got["Coordinates"] - ref["Coordinates"], axis=1))
+        drho = np.median(np.abs(got["Density"] / ref["Density"] - 1))
+        print(f"np{ranks}: median |dx| {dx:.2e}, median |drho/rho| {drho:.2e}")
+        # Gravity trees differ with the decomposition: differences at the tree's error.
+        check(dx < 1e-3 and drho < 1e-2, f"np{ranks}: Evrard state differs: {dx:.2e} {drho:.2e}")
+    print("ok: Evrard collapse on 2 and 3 ranks follows the 1-rank run")
+
+
+def case_failure(cwd):
+    # Too many neighbours for the box: some rank's particle cannot converge inside a task,
+    # while the others wait for its messages.
+    cfg = write(Path(cwd, "sedov.yaml"), UNITS + """ics: {generator: sedov, n: 8}
+time: {end: 0.01}
+hydro: {neighbours: 600}
+gravity: {enabled: false}
+""")
+    code, out, err = mpirun(3, ["run", cfg, "--threads", "1"], cwd, timeout=60)
+    lines = [l for l in err.splitlines() if l.startswith("stardag: error:")]
+    check(code != 0, "a failing run on 3 ranks exited 0")
+    check(len(lines) == 1 and "smoothing length" in lines[0],
+          f"expected one error line naming the smoothing length: {err[-2000:]!r}")
+    check(not Path(cwd, "output", "snapshot_0001.hdf5").exists(), "a snapshot was written")
+    print("ok: an error in a task on 3 ranks:", lines[0])
+
+
+if __name__ == "__main__":
+    name = sys.argv[1]
+    cwd = workdir("mpi_" + name)
+    globals()["case_" + name](cwd)
+    cleanup(cwd)
