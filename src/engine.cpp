@@ -160,6 +160,10 @@ void print_run_summary(const Simulation& simulation, int threads, double seconds
   std::array<double, 4> task_seconds{};
   MPI_Reduce(simulation.sph_task_seconds().data(), task_seconds.data(), 4, MPI_DOUBLE, MPI_SUM, 0,
              MPI_COMM_WORLD);
+  unsigned long long copies = simulation.copies(), all_copies = 0;
+  MPI_Reduce(&copies, &all_copies, 1, MPI_UNSIGNED_LONG_LONG, MPI_SUM, 0, MPI_COMM_WORLD);
+  double rebuild = simulation.rebuild_seconds(), slowest_rebuild = 0.0;
+  MPI_Reduce(&rebuild, &slowest_rebuild, 1, MPI_DOUBLE, MPI_MAX, 0, MPI_COMM_WORLD);
   if (rank != 0) return;
   const double cores = static_cast<double>(threads) * ranks;
   const double updates = static_cast<double>(simulation.updates());
@@ -175,6 +179,11 @@ void print_run_summary(const Simulation& simulation, int threads, double seconds
     fmt::print(
         "sph tasks (core seconds): density {:.4g}, ghost {:.4g}, force {:.4g}, limiter {:.4g}\n",
         task_seconds[0], task_seconds[1], task_seconds[2], task_seconds[3]);
+  fmt::print(
+      "domains: {} ranks, {} rebuilds ({:.3g} s), {} decompositions, imbalance {:.3g} at the last "
+      "rebuild, {} halo copies\n",
+      ranks, simulation.rebuilds(), slowest_rebuild, simulation.rebalances(),
+      simulation.imbalance(), all_copies);
 }
 }  // namespace
 

@@ -119,6 +119,8 @@ Simulation::Simulation(const Config& config, Snapshot initial, int threads)
 Simulation::~Simulation() = default;
 
 void Simulation::rebuild() {
+  const auto start = std::chrono::steady_clock::now();
+  ++rebuilds_;
   std::array<std::vector<double>, kNumSpecies> costs;
   keep_own_particles(costs);
   frame_ = make_frame(state_.particles, periodic_box_);
@@ -138,6 +140,7 @@ void Simulation::rebuild() {
   cell_cost_.assign(n, 0.0);
   cell_next_tick_.assign(n, kTimelineTicks);
   local_cell_.assign(n, 1);
+  cell_of_gas_.assign(state_.particles[Species::gas].size(), -1);
   planned_h_max_.assign(n, 0.0);
   for (int c = 0; c < n; ++c) {
     const Cell& cell = cells_.cells[cells_.top_level[c]];
@@ -146,6 +149,7 @@ void Simulation::rebuild() {
         local_cell_[c] = domains_.owner(keys[s][cell.begin[s]]) == rank_;
         break;
       }
+    for (std::size_t i = cell.begin[0]; i < cell.end[0]; ++i) cell_of_gas_[i] = c;
     if (!local_cell_[c]) continue;
     Tick next = kTimelineTicks;
     for_each_in_cell(cell, state_.particles, [&](ParticleStore& store, std::size_t i) {
@@ -176,6 +180,8 @@ void Simulation::rebuild() {
       *graph_, n, options, [this](tasks::TaskKind kind, int cell) { return make_body(kind, cell); },
       [this](tasks::TaskKind kind, int peer) { return make_message(kind, peer); });
   steps_since_rebuild_ = 0;
+  rebuild_seconds_ +=
+      std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
 }
 
 void Simulation::keep_own_particles(std::array<std::vector<double>, kNumSpecies>& costs) {
@@ -242,7 +248,10 @@ std::vector<std::vector<KeyRange>> Simulation::import_copies(
     std::array<std::vector<std::uint64_t>, kNumSpecies>& keys) {
   copies_ = 0;
   if (ranks_ == 1) return std::vector<std::vector<KeyRange>>(1);
-  const CellTree own = build_cell_tree(state_.particles, keys, frame_, cell_max_particles_);
+  // The plan's cells are finer than the tasks' (a task cell at a domain boundary is often
+  // only partly within reach of the other side): what is sent is chosen particle by particle.
+  const CellTree own = build_cell_tree(state_.particles, keys, frame_,
+                                       std::min<std::size_t>(cell_max_particles_, kPlanCell));
   std::vector<CellBounds> bounds;
   const ParticleStore& gas = state_.particles[Species::gas];
   const auto pos = gas.real(Field::coordinates);
@@ -297,22 +306,40 @@ void Simulation::make_peers(const std::vector<std::vector<KeyRange>>& sent,
     if (r == rank_) continue;
     Peer peer;
     peer.rank = r;
+    const std::vector<KeyRange>& ranges = sent[static_cast<std::size_t>(r)];
+    const auto is_sent = [&](std::uint64_t key) {
+      const auto it =
+          std::upper_bound(ranges.begin(), ranges.end(), key,
+                           [](std::uint64_t k, const KeyRange& range) { return k < range.end; });
+      return it != ranges.end() && key >= it->begin;
+    };
     for (int c = 0; c < n; ++c) {
-      const std::uint64_t key = cells_.cells[cells_.top_level[c]].key_begin;
+      const Cell& cell = cells_.cells[cells_.top_level[c]];
       if (local_cell_[c]) {
-        for (const KeyRange& range : sent[static_cast<std::size_t>(r)])
-          if (key >= range.begin && key < range.end) {
-            peer.send_cells.push_back(c);
-            break;
-          }
+        bool any = false;
+        for (int s = 0; s < kNumSpecies; ++s) {
+          if (!exchanged_[s]) continue;
+          for (std::size_t i = cell.begin[s]; i < cell.end[s]; ++i)
+            if (is_sent(keys[s][i])) {
+              peer.send_particles[s].push_back(i);
+              any = true;
+            }
+        }
+        if (any) peer.send_cells.push_back(c);
       } else if (owner[static_cast<std::size_t>(c)] == r) {
         peer.receive_cells.push_back(c);
       }
     }
     if (peer.send_cells.empty() && peer.receive_cells.empty()) continue;
+    std::array<std::size_t, kNumSpecies> sending{}, receiving{};
+    for (int s = 0; s < kNumSpecies; ++s) {
+      sending[s] = peer.send_particles[s].size();
+      for (int c : peer.receive_cells)
+        receiving[s] += cells_.cells[cells_.top_level[c]].count(static_cast<Species>(s));
+    }
     for (int phase = 0; phase < 3; ++phase) {
-      peer.outbox[phase].assign(payload_size(phase, peer.send_cells), 0.0);
-      peer.inbox[phase].assign(payload_size(phase, peer.receive_cells), 0.0);
+      peer.outbox[phase].assign(payload_size(phase, sending), 0.0);
+      peer.inbox[phase].assign(payload_size(phase, receiving), 0.0);
     }
     peers_.push_back(std::move(peer));
   }
@@ -327,14 +354,15 @@ Simulation::Peer& Simulation::peer_of(int rank) {
 // Values per particle of each phase: positions (coordinates, mass; gas under SPH also the
 // predicted velocity, bin and step start), densities (rho, h, grad-h factor,
 // div v, |curl v|, predicted entropy), bins (bin, step start, woken in the last step).
-std::size_t Simulation::payload_size(int phase, const std::vector<int>& cells) const {
+std::size_t Simulation::payload_size(int phase,
+                                     const std::array<std::size_t, kNumSpecies>& counts) const {
   std::size_t values = 0;
   for (Species s : kAllSpecies) {
     const int k = static_cast<int>(s);
     if (!exchanged_[k]) continue;
     const bool sph = hydro_ && s == Species::gas;
     const std::size_t per = phase == 0 ? (sph ? 9 : 4) : (sph ? (phase == 1 ? 6 : 3) : 0);
-    for (int c : cells) values += per * cells_.cells[cells_.top_level[c]].count(s);
+    values += per * counts[k];
   }
   return values;
 }
@@ -348,9 +376,8 @@ void Simulation::pack(Peer& peer, int phase) {
     const bool sph = hydro && s == Species::gas;
     if (phase > 0 && !sph) continue;
     const ParticleStore& store = state_.particles[s];
-    for (int c : peer.send_cells) {
-      const Cell& cell = cells_.cells[cells_.top_level[c]];
-      for (std::size_t i = cell.begin[k]; i < cell.end[k]; ++i) {
+    for (const std::size_t i : peer.send_particles[k]) {
+      {
         if (phase == 0) {
           for (int q = 0; q < 3; ++q) *out++ = store.real(Field::coordinates)[3 * i + q];
           *out++ = store.real(Field::masses)[i];
@@ -368,7 +395,7 @@ void Simulation::pack(Peer& peer, int phase) {
         } else {
           *out++ = std::bit_cast<double>(store.integer(Field::time_bin)[i]);
           *out++ = std::bit_cast<double>(store.integer(Field::step_begin)[i]);
-          *out++ = hydro->woken(c) ? 1.0 : 0.0;
+          *out++ = hydro->woken(cell_of_gas_[i]) ? 1.0 : 0.0;
         }
       }
     }

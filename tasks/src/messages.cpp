@@ -144,12 +144,17 @@ void MessageThread::loop() {
   prctl(PR_SET_TIMERSLACK, 1000UL, 0UL, 0UL, 0UL);
 #endif
   using Clock = std::chrono::steady_clock;
-  // After any activity the thread polls and yields for a while (a reply is often close);
-  // then it naps between polls, leaving the cores to the workers.
-  constexpr auto kSpin = std::chrono::microseconds(50);
-  constexpr auto kNap = std::chrono::microseconds(20);
+  // After any activity the thread polls and yields for a moment (a reply is often close);
+  // then it naps between polls, each nap twice the last up to kLongestNap, leaving the cores
+  // to the workers: on a rank whose workers fill its cores, frequent wake-ups cost more in
+  // stolen time (Sedov 32^3 on 2 ranks x 1 thread: 5.0 s with 20 us naps, 3.3 s with 200 us)
+  // than the latency a late poll adds.
+  constexpr auto kSpin = std::chrono::microseconds(5);
+  constexpr auto kFirstNap = std::chrono::microseconds(20);
+  constexpr auto kLongestNap = std::chrono::microseconds(320);
   std::vector<std::unique_ptr<Message>> posts;
   auto last_activity = Clock::now();
+  auto nap = kFirstNap;
   for (;;) {
     {
       std::unique_lock lock(mutex_);
@@ -164,8 +169,9 @@ void MessageThread::loop() {
           if (incoming_.empty()) return;
         } else if (Clock::now() - last_activity > kSpin) {
           waiting_ = true;
-          wake_.wait_for(lock, kNap, [this] { return !incoming_.empty(); });
+          wake_.wait_for(lock, nap, [this] { return !incoming_.empty(); });
           waiting_ = false;
+          nap = std::min(2 * nap, std::chrono::duration_cast<decltype(nap)>(kLongestNap));
         }
       }
       posts.swap(incoming_);
@@ -173,10 +179,12 @@ void MessageThread::loop() {
     const bool posted = !posts.empty();
     for (auto& message : posts) start(std::move(message));
     posts.clear();
-    if (progress() || posted)
+    if (progress() || posted) {
       last_activity = Clock::now();
-    else if (Clock::now() - last_activity <= kSpin)
+      nap = kFirstNap;
+    } else if (Clock::now() - last_activity <= kSpin) {
       std::this_thread::yield();
+    }
   }
 }
 

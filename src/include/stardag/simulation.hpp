@@ -67,6 +67,8 @@ class Simulation {
   double imbalance() const { return imbalance_; }
   int rebalances() const { return rebalances_; }
   std::size_t copies() const { return copies_; }
+  long long rebuilds() const { return rebuilds_; }
+  double rebuild_seconds() const { return rebuild_seconds_; }  // this rank's
 
  private:
   // The halo exchange with one other rank (see halo.hpp): the cells whose data go there and
@@ -75,6 +77,7 @@ class Simulation {
   struct Peer {
     int rank = 0;
     std::vector<int> send_cells, receive_cells;
+    std::array<std::vector<std::size_t>, kNumSpecies> send_particles;  // per species, in order
     std::array<std::vector<double>, 3> outbox, inbox;
   };
 
@@ -93,7 +96,8 @@ class Simulation {
   template <typename Fn>
   tasks::TaskGraph::Body timed(tasks::TaskKind kind, int cell, Fn&& body);
   // Message payloads: what phase `phase` carries of one particle, packed or unpacked.
-  std::size_t payload_size(int phase, const std::vector<int>& cells) const;
+  std::size_t payload_size(int phase, const std::array<std::size_t, kNumSpecies>& counts) const;
+  static constexpr std::size_t kPlanCell = 128;  // particles per cell of the halo plan
   void pack(Peer& peer, int phase);
   std::uint64_t unpack(Peer& peer, int phase);
   Peer& peer_of(int rank);
@@ -136,6 +140,8 @@ class Simulation {
   Domains domains_;
   double imbalance_ = 1.0;
   int rebalances_ = 0;
+  long long rebuilds_ = 0;
+  double rebuild_seconds_ = 0.0;
   std::size_t copies_ = 0;
   std::array<bool, kNumSpecies> exchanged_{};  // species whose copies the halo holds
 
@@ -154,6 +160,7 @@ class Simulation {
   std::vector<double> cell_moved_;  // bound on how far its particles moved since the rebuild
   std::vector<std::uint64_t> cell_active_;
   std::vector<char> local_cell_;       // this rank's cells (the others hold copies)
+  std::vector<int> cell_of_gas_;       // the top-level cell of each gas particle
   std::vector<double> planned_h_max_;  // the cell's largest h when the halo was planned
   std::vector<double> cell_cost_;      // measured task seconds since the rebuild
   std::vector<Peer> peers_;
