@@ -60,8 +60,11 @@ void resolve_box(Config& config, Header& header) {
 }
 
 void resolve_physics(Config& config, const Particles& particles) {
-  if (!config.given("hydro.enabled"))
-    config.resolve("hydro.enabled", particles[Species::gas].size() > 0);
+  if (!config.given("hydro.enabled")) {
+    unsigned long long gas = particles[Species::gas].size(), all_gas = 0;  // every rank's
+    MPI_Allreduce(&gas, &all_gas, 1, MPI_UNSIGNED_LONG_LONG, MPI_SUM, MPI_COMM_WORLD);
+    config.resolve("hydro.enabled", all_gas > 0);
+  }
   if (!config.given("gravity.tolerance"))
     config.resolve("gravity.tolerance",
                    config.string("gravity.opening") == "relative" ? 0.005 : 0.7);
@@ -187,7 +190,7 @@ void print_run_summary(const Simulation& simulation, int threads, double seconds
 }
 }  // namespace
 
-Snapshot load_initial_conditions(Config& config) {
+Snapshot load_initial_conditions(Config& config, io::Share share) {
   const bool from_file = config.given("ics.file");
   const bool generated = config.given("ics.generator");
   if (from_file && generated)
@@ -199,13 +202,16 @@ Snapshot load_initial_conditions(Config& config) {
   if (generated) {
     resolve_generator_defaults(config);
     snapshot = generate_ics(config);
+    io::keep_share(snapshot, share);
     source = "generator " + config.string("ics.generator");
   } else {
     source = config.string("ics.file");
-    snapshot = io::read_ics(source, io::parse_ic_format(config.string("ics.format")));
+    snapshot = io::read_ics(source, io::parse_ic_format(config.string("ics.format")), share);
   }
   io::check_particles(snapshot, source);
-  if (snapshot.particles.total() == 0) fail("{}: the initial conditions hold no particles", source);
+  unsigned long long mine = snapshot.particles.total(), all = 0;
+  MPI_Allreduce(&mine, &all, 1, MPI_UNSIGNED_LONG_LONG, MPI_SUM, MPI_COMM_WORLD);
+  if (all == 0) fail("{}: the initial conditions hold no particles", source);
   resolve_box(config, snapshot.header);
   resolve_times(config, snapshot.header);
   resolve_physics(config, snapshot.particles);
@@ -224,9 +230,11 @@ void run(const RunOptions& options) {
   Config config = Config::from_file(options.config_path, options.overrides);
   const Units units = units_from(config);
 
-  // Until the domain decomposition lands, rank 0 holds every particle.
-  Snapshot snapshot = load_initial_conditions(config);
-  if (rank != 0) snapshot.particles = Particles{};
+  // Each rank reads (or generates and keeps) a share; the first rebuild moves the particles
+  // to their domains.
+  int ranks = 1;
+  MPI_Comm_size(MPI_COMM_WORLD, &ranks);
+  Snapshot snapshot = load_initial_conditions(config, io::Share{rank, ranks});
   const std::vector<double> outputs = output_times(config);
 
   const std::filesystem::path out_dir = config.string("output.directory");

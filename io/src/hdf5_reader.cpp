@@ -259,7 +259,7 @@ Handle open_file(const std::string& name) {
 }
 
 // Reads one file's particles, appending them to snapshot; returns its header.
-FileHeader read_one_file(const std::string& name, Snapshot& snapshot) {
+FileHeader read_one_file(const std::string& name, Snapshot& snapshot, Share share) {
   Handle file = open_file(name);
   try {
     const FileHeader fh = read_file_header(file);
@@ -269,7 +269,8 @@ FileHeader read_one_file(const std::string& name, Snapshot& snapshot) {
       const std::optional<Species> species = species_of_type(type);
       if (!species)
         fail("particle type 5 (black holes) is not supported (NumPart_ThisFile[5] = {})", n);
-      read_group_rows(file, type, n, 0, n, fh.mass_table[type], snapshot.particles[*species]);
+      read_group_rows(file, type, n, share.begin(n), share.end(n) - share.begin(n),
+                      fh.mass_table[type], snapshot.particles[*species]);
     }
     return fh;
   } catch (const Error& e) {
@@ -296,13 +297,13 @@ std::optional<std::string> multi_file_stem(const std::string& path) {
 
 }  // namespace
 
-Snapshot read_hdf5_ics(const std::string& path) {
+Snapshot read_hdf5_ics(const std::string& path, Share share) {
   h5::silence_errors();
   Snapshot snapshot;
   try {
     const std::optional<std::string> stem = multi_file_stem(path);
     const std::string first_name = stem ? *stem + ".0.hdf5" : path;
-    const FileHeader first = read_one_file(first_name, snapshot);
+    const FileHeader first = read_one_file(first_name, snapshot, share);
     if (!stem && first.num_files > 1)
       fail(
           "file {}: Header/NumFilesPerSnapshot = {}, but a multi-file set must be named "
@@ -315,7 +316,7 @@ Snapshot read_hdf5_ics(const std::string& path) {
       if (!fs::exists(name))
         fail("file {} does not exist (Header/NumFilesPerSnapshot = {} in {})", name,
              first.num_files, first_name);
-      const FileHeader fh = read_one_file(name, snapshot);
+      const FileHeader fh = read_one_file(name, snapshot, share);
       for (int t = 0; t < kNumGadgetTypes; ++t) sum[t] += fh.this_file[t];
     }
 

@@ -117,7 +117,7 @@ IcFormat detect_ic_format(const std::string& path) {
       file);
 }
 
-Snapshot read_ics(const std::string& path, IcFormat format) {
+Snapshot read_ics(const std::string& path, IcFormat format, Share share) {
   const IcFormat found = detect_ic_format(path);
   if (format != IcFormat::automatic && format != found) {
     // Format 1 and 2 differ only in the block labels; still, a user asking for one and giving
@@ -125,9 +125,25 @@ Snapshot read_ics(const std::string& path, IcFormat format) {
     fail("IC file {} is {}, but ics.format is {} ({})", first_file_of(path),
          format_description(found), format_name(format), format_description(format));
   }
-  Snapshot snap = found == IcFormat::hdf5 ? read_hdf5_ics(path) : read_gadget_binary(path);
+  Snapshot snap;
+  if (found == IcFormat::hdf5) {
+    snap = read_hdf5_ics(path, share);
+  } else {
+    snap = read_gadget_binary(path);
+    keep_share(snap, share);
+  }
   check_particles(snap, path);
   return snap;
+}
+
+void keep_share(Snapshot& snapshot, Share share) {
+  if (share.parts == 1) return;
+  for (ParticleStore& store : snapshot.particles.stores) {
+    std::vector<std::size_t> rows;
+    for (std::uint64_t i = share.begin(store.size()); i < share.end(store.size()); ++i)
+      rows.push_back(static_cast<std::size_t>(i));
+    store.select(rows);
+  }
 }
 
 void check_particles(const Snapshot& snapshot, const std::string& source) {

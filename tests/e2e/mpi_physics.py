@@ -143,6 +143,31 @@ tasks: {cell_max_particles: 100}
     print("ok: Evrard collapse on 2 and 3 ranks follows the 1-rank run")
 
 
+def case_ic_file(cwd):
+    # HDF5 ICs are read in parallel (each rank its share of every dataset), Gadget binary
+    # whole; either way every particle arrives once, as on one rank.
+    code = subprocess.run([STARDAG, "ic", "sedov", "--set=n=12", "-o", "ics.hdf5"], cwd=cwd,
+                          capture_output=True, text=True).returncode
+    check(code == 0, "stardag ic sedov failed")
+    cfg = write(Path(cwd, "file.yaml"), UNITS + """ics: {file: ics.hdf5}
+time: {end: 0.01}
+hydro: {gamma: 1.6666666666666667}
+gravity: {enabled: false}
+output: {times: [0.01]}
+tasks: {cell_max_particles: 64}
+""")
+    fields = ("Coordinates", "Density", "Masses", "InternalEnergy")
+    one, _ = run_on(1, cfg, cwd, "np1")
+    ref = load(one / "snapshot_0001.hdf5", "PartType0", fields)
+    for ranks in (2, 3):
+        many, _ = run_on(ranks, cfg, cwd, f"np{ranks}")
+        got = load(many / "snapshot_0001.hdf5", "PartType0", fields)
+        conserved(ref, got, f"np{ranks}")
+        drho = np.max(np.abs(got["Density"] / ref["Density"] - 1))
+        check(drho < 1e-10, f"np{ranks} from the IC file: densities differ by {drho:.2e}")
+    print("ok: an HDF5 IC file read in parallel on 2 and 3 ranks gives the 1-rank run")
+
+
 def case_failure(cwd):
     # Too many neighbours for the box: some rank's particle cannot converge inside a task,
     # while the others wait for its messages.

@@ -4,6 +4,7 @@
 #include <vector>
 
 #include "stardag/config.hpp"
+#include "stardag/io/ic_reader.hpp"
 #include "stardag/snapshot.hpp"
 
 namespace stardag {
@@ -20,6 +21,7 @@ void run(const RunOptions& options);
 
 // Loads (ics.file) or generates (ics.generator) the initial conditions of a config, checks
 // them, and resolves the keys whose defaults come from them (box size, begin time, ...).
-Snapshot load_initial_conditions(Config& config);
+// Collective: each rank gets its `share` of the particles.
+Snapshot load_initial_conditions(Config& config, io::Share share = {});
 
 }  // namespace stardag

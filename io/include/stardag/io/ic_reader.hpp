@@ -3,6 +3,7 @@
 // name.1.hdf5, ...) and Gadget-2 binary, SnapFormat 1 and 2, either byte order. Every
 // problem with the file (unreadable, truncated, missing dataset, counts that disagree, NaN)
 // is a stardag::Error naming the file and the dataset or block at fault.
+#include <cstdint>
 #include <string>
 
 #include "stardag/snapshot.hpp"
@@ -15,10 +16,24 @@ IcFormat parse_ic_format(const std::string& name);  // "auto", "hdf5", "gadget1"
 // Detects the format from the file's first bytes (HDF5 signature; Gadget record markers).
 IcFormat detect_ic_format(const std::string& path);
 
-Snapshot read_ics(const std::string& path, IcFormat format = IcFormat::automatic);
+// The part of the particles one rank of a parallel read takes: of every species (and every
+// file), rows [n part / parts, n (part + 1) / parts).
+struct Share {
+  int part = 0;
+  int parts = 1;
+  std::uint64_t begin(std::uint64_t n) const { return n * part / parts; }
+  std::uint64_t end(std::uint64_t n) const { return n * (part + 1) / parts; }
+};
 
-Snapshot read_hdf5_ics(const std::string& path);
+// HDF5 files are read in parallel: each rank reads only its share of every dataset. Gadget
+// binary files are read whole, and the share kept.
+Snapshot read_ics(const std::string& path, IcFormat format = IcFormat::automatic, Share share = {});
+
+Snapshot read_hdf5_ics(const std::string& path, Share share = {});
 Snapshot read_gadget_binary(const std::string& path);
+
+// Keeps only the share of each species' particles.
+void keep_share(Snapshot& snapshot, Share share);
 
 // Every real field that was read is checked to be finite; masses positive.
 void check_particles(const Snapshot& snapshot, const std::string& source);
