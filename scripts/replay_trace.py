@@ -12,6 +12,16 @@ of it, ties to the smaller node id), and a task keeps its measured duration plus
 --overhead-us. P = 1 gives the work; enough threads give the span (critical path). A greedy
 schedule on P threads can be slower than on fewer (Graham's anomalies, column greedy_wall_s);
 the predicted wall_s is the best schedule on at most P threads, so it never grows with P.
+
+More ranks (--ranks R1 R2 ...), from one rank's graph of a run on R ranks (graph.json): the
+step on R' ranks is modelled as this rank's graph with every task R / R' as long (the same
+work per cell, R / R' as many cells per rank; the halo's extra work is left out) on the
+threads the run had, plus one message latency (--latency-us; 20 us is what a message
+through the graph's message nodes takes between two ranks of this 2-core machine,
+tests/unit/test_messages.cpp) per exchange phase of the graph. A lower bound: it assumes
+the balance and the halo fraction of the measured run.
+
+    scripts/replay_trace.py output/tasks/step_000050.graph.json --ranks 4 8 16
 """
 import argparse
 import heapq
@@ -27,9 +37,13 @@ def load_graph_json(path):
     if [n["id"] for n in nodes] != list(range(len(nodes))):
         sys.exit(f"replay_trace: {path}: node ids are not 0..{len(nodes) - 1}")
     durations = [n["duration_us"] * 1e-6 for n in nodes]
+    flights = [n.get("flight_us", 0.0) * 1e-6 if n["kind"].startswith("receive_") else None
+               for n in nodes]
     starts = [n.get("start_us", 0.0) if n.get("runs", 1) else float("inf") for n in nodes]
     edges = [(a, b) for a, b in g["edges"]]
     info = {k: g[k] for k in ("step", "rank", "threads", "wall_seconds") if k in g}
+    info["receive_flights"] = [f for f in flights if f is not None]
+    info["receive_phases"] = len({n["kind"] for n in nodes if n["kind"].startswith("receive_")})
     return durations, edges, starts, info
 
 
@@ -185,6 +199,13 @@ def main():
                         help="scheduling cost added to every task, microseconds")
     parser.add_argument("--powers", action="store_true",
                         help="only P = 1, 2, 4, ... (quicker on graphs of 10^5 tasks)")
+    parser.add_argument("--ranks", type=int, nargs="+",
+                        help="also predict the step on these rank counts (graph.json of a run "
+                             "on --measured-ranks ranks)")
+    parser.add_argument("--latency-us", type=float, default=20.0,
+                        help="one message's latency for --ranks, microseconds")
+    parser.add_argument("--measured-ranks", type=int, default=1,
+                        help="ranks of the run that recorded the graph (default 1)")
     parser.add_argument("-o", "--output", help="PNG of the speed-up against P")
     parser.add_argument("--json", help="write the results as JSON to this file")
     args = parser.parse_args()
@@ -208,6 +229,25 @@ def main():
     for r in result["replay"]:
         print(f"{r['threads']:7d} {r['wall_seconds']:12.6g} {r['speedup']:9.4f} "
               f"{r['efficiency']:10.4f} {r['greedy_wall_seconds']:13.6g}")
+    if args.ranks:
+        threads = int(info.get("threads") or 1)
+        latency = args.latency_us * 1e-6
+        phases = info.get("receive_phases", 0)
+        rows = []
+        print(f"# more ranks ({threads} threads each, {phases} exchange phases, latency "
+              f"{latency * 1e6:.1f} us):")
+        print(f"{'ranks':>7} {'wall_s':>12} {'speedup':>9}")
+        base = None
+        for ranks in [args.measured_ranks] + args.ranks:
+            scale = args.measured_ranks / ranks
+            r = replay([d * scale for d in durations], edges, starts, threads, args.order,
+                       args.overhead_us * 1e-6, False)
+            wall = r["replay"][-1]["wall_seconds"] + (phases * latency if ranks > 1 else 0.0)
+            base = base or wall
+            rows.append({"ranks": ranks, "wall_seconds": wall, "speedup": base / wall})
+            print(f"{ranks:7d} {wall:12.6g} {base / wall:9.4f}")
+        result["ranks"] = rows
+    result.pop("receive_flights", None)
     if args.json:
         with open(args.json, "w") as f:
             json.dump(result, f, indent=1)
