@@ -1,7 +1,10 @@
 """A traced run writes, per traced step, a Chrome trace that Perfetto's JSON reader accepts,
 a DOT graph that graphviz renders and a summary row whose span never exceeds its wall time
-(trace_tools.py checks each), on one rank and on two."""
+(trace_tools.py checks each), on one rank and on two; on two, the halo messages appear as
+spans on rows of their own that overlap the tasks, and the summary says how much of their
+flight the tasks hid."""
 import csv
+import json
 import os
 import subprocess
 import sys
@@ -27,7 +30,35 @@ def check_traces(directory, ranks):
     for r in rows:
         check(float(r["span"]) <= float(r["wall"]), f"span > wall in {r}")
         check(int(r["threads"]) >= 1, "threads column")
+        hidden = float(r["hidden_fraction"])
+        check(0.0 <= hidden <= 1.0, f"hidden_fraction {hidden} outside [0, 1]")
+        if ranks == 1:
+            check(float(r["message_seconds"]) == 0.0, "messages on one rank")
+    if ranks > 1:
+        check_messages(directory, rows)
     print(f"ok: {len(rows)} summary rows on {ranks} rank(s); {proc.stdout.strip().splitlines()[-1]}")
+
+
+def check_messages(directory, rows):
+    """Sends and receives of every exchange phase run on "messages" rows, overlapping tasks."""
+    trace = json.loads(next(directory.glob("step_*.trace.json")).read_text())
+    names = {(e["pid"], e["tid"]): e["args"]["name"] for e in trace["traceEvents"]
+             if e["ph"] == "M" and e["name"] == "thread_name"}
+    spans = [e for e in trace["traceEvents"] if e["ph"] == "X"]
+    messages = [e for e in spans if e["cat"].startswith(("send_", "receive_"))]
+    kinds = {e["cat"] for e in messages}
+    check({"send_positions", "receive_positions"} <= kinds, f"message kinds traced: {kinds}")
+    check(all(names[(e["pid"], e["tid"])].startswith("messages") for e in messages),
+          "a message span is on a worker's row")
+    tasks = [e for e in spans if e not in messages]
+    overlapping = sum(1 for m in messages for t in tasks if t["pid"] == m["pid"] and
+                      t["ts"] < m["ts"] + m["dur"] and m["ts"] < t["ts"] + t["dur"])
+    check(overlapping > 0, "no task overlaps a message in flight")
+    flight = sum(float(r["message_seconds"]) for r in rows)
+    hidden = sum(float(r["message_seconds"]) * float(r["hidden_fraction"]) for r in rows)
+    check(flight > 0, "no message time in the summary")
+    print(f"ok: {len(messages)} message spans ({sorted(kinds)}); {hidden / flight:.0%} of "
+          f"{flight * 1e3:.1f} ms of message flight hidden behind tasks")
 
 
 def main():
