@@ -400,6 +400,9 @@ void Simulation::pack(Peer& peer, int phase) {
       }
     }
   }
+  if (out != peer.outbox[phase].data() + peer.outbox[phase].size())
+    fail("internal: halo message {} to rank {} packed {} values for {}", phase, peer.rank,
+         out - peer.outbox[phase].data(), peer.outbox[phase].size());
 }
 
 std::uint64_t Simulation::unpack(Peer& peer, int phase) {
