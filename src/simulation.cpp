@@ -126,7 +126,7 @@ void Simulation::rebuild() {
   frame_ = make_frame(state_.particles, periodic_box_);
   decompose(costs);
   auto keys = sort_by_key(state_.particles, frame_);
-  const std::vector<std::vector<KeyRange>> sent = import_copies(keys);
+  const HaloPlan plan = import_copies(keys);
   // No top-level cell may hold particles of two ranks: each is this rank's or a copy.
   const MustSplit mixed = [this](std::uint64_t first, std::uint64_t last) {
     return domains_.single_owner(first, last + 1) < 0;
@@ -164,7 +164,8 @@ void Simulation::rebuild() {
         planned_h_max_[c] = std::max(planned_h_max_[c], h[i]);
     }
   }
-  make_peers(sent, keys);
+  keys_ = keys;
+  make_peers(plan);
   if (gravity_) gravity_->reset(cells_, frame_);
   if (hydro_) hydro_->reset(cells_, state_.particles[Species::gas].size());
   graph_ = std::make_unique<tasks::TaskGraph>(profiler_);
@@ -244,14 +245,21 @@ void Simulation::decompose(const std::array<std::vector<double>, kNumSpecies>& c
   migrate(state_.particles, keys, domains_, comm_);
 }
 
-std::vector<std::vector<KeyRange>> Simulation::import_copies(
+HaloPlan Simulation::import_copies(
     std::array<std::vector<std::uint64_t>, kNumSpecies>& keys) {
   copies_ = 0;
-  if (ranks_ == 1) return std::vector<std::vector<KeyRange>>(1);
+  if (ranks_ == 1) return HaloPlan{};
   // The plan's cells are finer than the tasks' (a task cell at a domain boundary is often
   // only partly within reach of the other side): what is sent is chosen particle by particle.
-  const CellTree own = build_cell_tree(state_.particles, keys, frame_,
-                                       std::min<std::size_t>(cell_max_particles_, kPlanCell));
+  // They lie within one ownership cube, so a pseudo-particle (inside its cell) keeps a key of
+  // this rank's domain.
+  const int shift = 3 * (kKeyBitsPerDimension - domains_.level);
+  const MustSplit within_cube = [shift](std::uint64_t first, std::uint64_t last) {
+    return (first >> shift) != (last >> shift);
+  };
+  const CellTree own =
+      build_cell_tree(state_.particles, keys, frame_,
+                      std::min<std::size_t>(cell_max_particles_, kPlanCell), within_cube);
   std::vector<CellBounds> bounds;
   const ParticleStore& gas = state_.particles[Species::gas];
   const auto pos = gas.real(Field::coordinates);
@@ -266,6 +274,17 @@ std::vector<std::vector<KeyRange>> Simulation::import_copies(
       b.side = cell.side;
       b.lo.fill(std::numeric_limits<double>::max());
       b.hi.fill(-std::numeric_limits<double>::max());
+      b.all_lo = b.lo;
+      b.all_hi = b.hi;
+      for (Species sp : kAllSpecies) {
+        const int k = static_cast<int>(sp);
+        const auto x = state_.particles[sp].real(Field::coordinates);
+        for (std::size_t i = cell.begin[k]; i < cell.end[k]; ++i)
+          for (int q = 0; q < 3; ++q) {
+            b.all_lo[q] = std::min(b.all_lo[q], x[3 * i + q]);
+            b.all_hi[q] = std::max(b.all_hi[q], x[3 * i + q]);
+          }
+      }
       for (std::size_t i = cell.begin[g]; i < cell.end[g]; ++i) {
         b.has_gas = 1;
         b.h_max = std::max(b.h_max, h[i]);
@@ -280,18 +299,20 @@ std::vector<std::vector<KeyRange>> Simulation::import_copies(
   options.hydro = hydro_.has_value();
   options.gravity = gravity_.has_value();
   options.periodic_box = periodic_box_;
-  const std::vector<std::vector<KeyRange>> sent = plan_halo(bounds, options, comm_);
+  const HaloPlan plan = plan_halo(bounds, options, comm_);
   exchanged_.fill(gravity_.has_value());
   exchanged_[g] = gravity_.has_value() || hydro_.has_value();
-  copies_ = import_halo(state_.particles, keys, sent, exchanged_, comm_);
+  copies_ = import_halo(state_.particles, keys, plan, exchanged_, periodic_box_, comm_);
   if (copies_ > 0) keys = sort_by_key(state_.particles, frame_);
-  return sent;
+  return plan;
 }
 
-void Simulation::make_peers(const std::vector<std::vector<KeyRange>>& sent,
-                            const std::array<std::vector<std::uint64_t>, kNumSpecies>& keys) {
+void Simulation::make_peers(const HaloPlan& plan) {
   peers_.clear();
   if (ranks_ == 1) return;
+  const auto& keys = keys_;
+  const std::vector<std::vector<PseudoParticle>> pseudo =
+      pseudo_particles(state_.particles, keys, plan.summarised, periodic_box_, rank_);
   const int n = static_cast<int>(local_cell_.size());
   std::vector<int> owner(static_cast<std::size_t>(n), rank_);
   for (int c = 0; c < n; ++c) {
@@ -306,7 +327,7 @@ void Simulation::make_peers(const std::vector<std::vector<KeyRange>>& sent,
     if (r == rank_) continue;
     Peer peer;
     peer.rank = r;
-    const std::vector<KeyRange>& ranges = sent[static_cast<std::size_t>(r)];
+    const std::vector<KeyRange>& ranges = plan.whole[static_cast<std::size_t>(r)];
     const auto is_sent = [&](std::uint64_t key) {
       const auto it =
           std::upper_bound(ranges.begin(), ranges.end(), key,
@@ -325,15 +346,40 @@ void Simulation::make_peers(const std::vector<std::vector<KeyRange>>& sent,
               any = true;
             }
         }
-        if (any) peer.send_cells.push_back(c);
+        if (any || !pseudo[static_cast<std::size_t>(r)].empty()) peer.send_cells.push_back(c);
       } else if (owner[static_cast<std::size_t>(c)] == r) {
         peer.receive_cells.push_back(c);
       }
     }
+    // The pseudo-particles go with the dark matter, in the order the receiver sorts its
+    // copies: by key, then id (a real particle is entry i, pseudo-particle p is -1 - p).
+    const int dm = static_cast<int>(Species::dark_matter);
+    peer.pseudo = pseudo[static_cast<std::size_t>(r)];
+    if (!peer.pseudo.empty()) {
+      struct Entry {
+        std::uint64_t key, id;
+        std::int64_t what;
+      };
+      std::vector<Entry> entries;
+      const auto ids = state_.particles[Species::dark_matter].ids();
+      for (const std::size_t i : peer.send_particles[dm])
+        entries.push_back({keys[dm][i], ids[i], static_cast<std::int64_t>(i)});
+      for (std::size_t p = 0; p < peer.pseudo.size(); ++p) {
+        const auto g = frame_.to_grid(peer.pseudo[p].position.data());
+        entries.push_back({peano_hilbert_key(g[0], g[1], g[2]), peer.pseudo[p].id,
+                           -1 - static_cast<std::int64_t>(p)});
+      }
+      std::sort(entries.begin(), entries.end(), [](const Entry& a, const Entry& b) {
+        return a.key != b.key ? a.key < b.key : a.id < b.id;
+      });
+      peer.dark_matter_order.clear();
+      for (const Entry& e : entries) peer.dark_matter_order.push_back(e.what);
+    }
     if (peer.send_cells.empty() && peer.receive_cells.empty()) continue;
     std::array<std::size_t, kNumSpecies> sending{}, receiving{};
     for (int s = 0; s < kNumSpecies; ++s) {
-      sending[s] = peer.send_particles[s].size();
+      sending[s] = peer.send_particles[s].size() +
+                   (s == dm ? peer.pseudo.size() : std::size_t{0});
       for (int c : peer.receive_cells)
         receiving[s] += cells_.cells[cells_.top_level[c]].count(static_cast<Species>(s));
     }
@@ -376,6 +422,24 @@ void Simulation::pack(Peer& peer, int phase) {
     const bool sph = hydro && s == Species::gas;
     if (phase > 0 && !sph) continue;
     const ParticleStore& store = state_.particles[s];
+    if (s == Species::dark_matter && !peer.pseudo.empty()) {  // positions only
+      for (const std::int64_t what : peer.dark_matter_order) {
+        std::array<double, 3> x;
+        double m;
+        if (what >= 0) {
+          const auto i = static_cast<std::size_t>(what);
+          x = {store.real(Field::coordinates)[3 * i], store.real(Field::coordinates)[3 * i + 1],
+               store.real(Field::coordinates)[3 * i + 2]};
+          m = store.real(Field::masses)[i];
+        } else {
+          const PseudoParticle& p = peer.pseudo[static_cast<std::size_t>(-1 - what)];
+          centre_of_mass(state_.particles, keys_, p.keys, periodic_box_, x, m);
+        }
+        for (int q = 0; q < 3; ++q) *out++ = x[q];
+        *out++ = m;
+      }
+      continue;
+    }
     for (const std::size_t i : peer.send_particles[k]) {
       {
         if (phase == 0) {
@@ -400,6 +464,9 @@ void Simulation::pack(Peer& peer, int phase) {
       }
     }
   }
+  if (out != peer.outbox[phase].data() + peer.outbox[phase].size())
+    fail("internal: halo message {} to rank {} packed {} values for {}", phase, peer.rank,
+         out - peer.outbox[phase].data(), peer.outbox[phase].size());
 }
 
 std::uint64_t Simulation::unpack(Peer& peer, int phase) {

@@ -1,6 +1,8 @@
 #include "stardag/tasks/task_graph.hpp"
 
 #include <cassert>
+#include <stdexcept>
+#include <string>
 
 namespace stardag::tasks {
 
@@ -70,6 +72,13 @@ int TaskGraph::add_message(TaskKind kind, int cell, Start start) {
 }
 
 void TaskGraph::depend(int before, int after) {
+  if (before < 0 || after < 0 || static_cast<std::size_t>(before) >= outputs_.size() ||
+      static_cast<std::size_t>(after) >= inputs_.size())
+    throw std::out_of_range("TaskGraph::depend: no node " +
+                            std::to_string(before < 0 || static_cast<std::size_t>(before) >=
+                                                   outputs_.size()
+                                               ? before
+                                               : after));
   tbb::flow::make_edge(*outputs_[before], *inputs_[after]);
   record_.add_edge(before, after);
   ++predecessors_[after];

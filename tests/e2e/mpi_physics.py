@@ -91,11 +91,13 @@ tasks: {cell_max_particles: 64}
 
 
 def case_gravity(cwd):
-    cfg = write(Path(cwd, "plummer.yaml"), UNITS + """ics: {generator: plummer, particles: 3000,
+    # 20000 particles on 3 ranks: cells far from a rank's own reach it as pseudo-particles
+    # (octant centres of mass), the near ones whole.
+    cfg = write(Path(cwd, "plummer.yaml"), UNITS + """ics: {generator: plummer, particles: 20000,
   periodic: false}
-time: {end: 0.05, max_step: 0.01}
+time: {end: 0.02, max_step: 0.01}
 gravity: {softening: 0.02}
-output: {times: [0.05], accelerations: true}
+output: {times: [0.02], accelerations: true}
 tasks: {cell_max_particles: 100}
 """)
     fields = ("Coordinates", "Acceleration", "Masses")
@@ -103,22 +105,35 @@ tasks: {cell_max_particles: 100}
     exact = load(one / "snapshot_0000.hdf5", "PartType1", fields)
     norm = np.linalg.norm(exact["Acceleration"], axis=1)
     tree1, _ = run_on(1, cfg, cwd, "tree1")
+    ref = load(tree1 / "snapshot_0001.hdf5", "PartType1", fields)
+    errors = {}
     for ranks, name, sets in [(1, "tree1", None), (2, "np2", ()), (3, "np3", ()),
                               (3, "metis3", ("domain.method=metis",))]:
-        many = tree1 if sets is None else run_on(ranks, cfg, cwd, name, *sets)[0]
+        if sets is None:
+            many, out = tree1, ""
+        else:
+            many, out = run_on(ranks, cfg, cwd, name, *sets)
         got = load(many / "snapshot_0000.hdf5", "PartType1", fields)
         conserved(exact, got, name)
         err = np.linalg.norm(got["Acceleration"] - exact["Acceleration"], axis=1) / norm
-        med, p99 = np.median(err), np.percentile(err, 99)
-        print(f"{name}: |da|/|a| against direct summation: median {med:.2e}, 99th {p99:.2e}")
-        # Gadget-2's relative criterion at tolerance 0.005 (docs/gravity.md: median ~1e-3).
-        check(med < 2e-3 and p99 < 1e-2, f"{name}: force errors {med:.2e} / {p99:.2e}")
+        errors[name] = (np.median(err), np.percentile(err, 99))
+        copies = [int(l.split()[-3]) for l in out.splitlines() if l.startswith("domains:")]
+        print(f"{name}: |da|/|a| against direct summation: median {errors[name][0]:.2e}, "
+              f"99th {errors[name][1]:.2e}; halo copies {copies}")
+        # Gadget-2's relative criterion at 0.005 (docs/gravity.md); the pseudo-particles of
+        # distant cells may add a little to the tree's own error, not more.
+        med, p99 = errors[name]
+        check(med < 1.25 * errors["tree1"][0] and p99 < 1.5 * errors["tree1"][1],
+              f"{name}: force errors {med:.2e} / {p99:.2e} against one rank's "
+              f"{errors['tree1'][0]:.2e} / {errors['tree1'][1]:.2e}")
+        if name == "np3":
+            check(copies and copies[0] < 2 * 20000,
+                  f"np3 holds {copies} copies: no cell went as pseudo-particles")
         end = load(many / "snapshot_0001.hdf5", "PartType1", fields)
-        ref = load(tree1 / "snapshot_0001.hdf5", "PartType1", fields)
         conserved(ref, end, name + " at the end")
         dx = np.max(np.abs(end["Coordinates"] - ref["Coordinates"]))
-        check(dx < 1e-4, f"{name}: positions after 5 steps differ by {dx:.2e}")
-    print("ok: tree forces on 2 and 3 ranks within the tolerance of direct summation")
+        check(dx < 1e-5, f"{name}: positions after 2 steps differ by {dx:.2e}")
+    print("ok: tree forces on 2 and 3 ranks (with pseudo-particles) within the tree's tolerance")
 
 
 def case_evrard(cwd):

@@ -78,6 +78,10 @@ class Simulation {
     int rank = 0;
     std::vector<int> send_cells, receive_cells;
     std::array<std::vector<std::size_t>, kNumSpecies> send_particles;  // per species, in order
+    // Gravity: the pseudo-particles of the cells it gets summarised, made afresh each step,
+    // and the order of its dark-matter copies (index >= 0 or pseudo-particle -1 - p).
+    std::vector<PseudoParticle> pseudo;
+    std::vector<std::int64_t> dark_matter_order;
     std::array<std::vector<double>, 3> outbox, inbox;
   };
 
@@ -87,10 +91,8 @@ class Simulation {
   // measured imbalance demands it) and move particles to their owners; import the halo.
   void keep_own_particles(std::array<std::vector<double>, kNumSpecies>& costs);
   void decompose(const std::array<std::vector<double>, kNumSpecies>& costs);
-  std::vector<std::vector<KeyRange>> import_copies(
-      std::array<std::vector<std::uint64_t>, kNumSpecies>& keys);
-  void make_peers(const std::vector<std::vector<KeyRange>>& sent,
-                  const std::array<std::vector<std::uint64_t>, kNumSpecies>& keys);
+  HaloPlan import_copies(std::array<std::vector<std::uint64_t>, kNumSpecies>& keys);
+  void make_peers(const HaloPlan& plan);
   tasks::TaskGraph::Body make_body(tasks::TaskKind kind, int cell);
   tasks::TaskGraph::Start make_message(tasks::TaskKind kind, int peer);
   template <typename Fn>
@@ -161,6 +163,7 @@ class Simulation {
   std::vector<std::uint64_t> cell_active_;
   std::vector<char> local_cell_;       // this rank's cells (the others hold copies)
   std::vector<int> cell_of_gas_;       // the top-level cell of each gas particle
+  std::array<std::vector<std::uint64_t>, kNumSpecies> keys_;  // at the last rebuild
   std::vector<double> planned_h_max_;  // the cell's largest h when the halo was planned
   std::vector<double> cell_cost_;      // measured task seconds since the rebuild
   std::vector<Peer> peers_;
