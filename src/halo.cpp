@@ -165,7 +165,7 @@ void centre_of_mass(const Particles& particles,
 std::vector<std::vector<PseudoParticle>> pseudo_particles(
     const Particles& particles, const std::array<std::vector<std::uint64_t>, kNumSpecies>& keys,
     const std::vector<std::vector<KeyRange>>& summarised, const std::array<double, 3>& box,
-    int rank) {
+    int rank, std::uint64_t cube_width, const std::function<bool(std::uint64_t)>& owned) {
   // Ids far above any particle's: the top bit, the rank, a counter.
   std::uint64_t next = (std::uint64_t{1} << 63) | (static_cast<std::uint64_t>(rank) << 40);
   std::vector<std::vector<PseudoParticle>> out(summarised.size());
@@ -176,10 +176,10 @@ std::vector<std::vector<PseudoParticle>> pseudo_particles(
       std::uint64_t key = range.begin;
       while (key < range.end) {
         // The largest aligned power-of-8 block starting at key that fits in the range.
-        std::uint64_t width = std::uint64_t{1} << 63;
+        std::uint64_t width = cube_width;
         while (width > 1 && (key % width != 0 || key + width > range.end)) width >>= 3;
         const std::uint64_t octant = width >= 8 ? width / 8 : 1;
-        for (std::uint64_t o = key; o < key + width; o += octant) {
+        for (std::uint64_t o = key; o < key + width && owned(key); o += octant) {
           PseudoParticle p;
           p.keys = {o, o + octant};
           centre_of_mass(particles, keys, p.keys, box, p.position, p.mass);
@@ -197,11 +197,13 @@ std::vector<std::vector<PseudoParticle>> pseudo_particles(
 std::size_t import_halo(Particles& particles,
                         const std::array<std::vector<std::uint64_t>, kNumSpecies>& keys,
                         const HaloPlan& plan, const std::array<bool, kNumSpecies>& species,
-                        const std::array<double, 3>& box, MPI_Comm comm) {
+                        const std::array<double, 3>& box, std::uint64_t cube_width,
+                        const std::function<bool(std::uint64_t)>& owned, MPI_Comm comm) {
   int rank = 0, ranks = 1;
   MPI_Comm_rank(comm, &rank);
   MPI_Comm_size(comm, &ranks);
-  const auto pseudo = pseudo_particles(particles, keys, plan.summarised, box, rank);
+  const auto pseudo =
+      pseudo_particles(particles, keys, plan.summarised, box, rank, cube_width, owned);
   std::size_t received_total = 0;
   for (Species s : kAllSpecies) {
     const int k = static_cast<int>(s);

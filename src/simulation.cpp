@@ -302,7 +302,9 @@ HaloPlan Simulation::import_copies(
   const HaloPlan plan = plan_halo(bounds, options, comm_);
   exchanged_.fill(gravity_.has_value());
   exchanged_[g] = gravity_.has_value() || hydro_.has_value();
-  copies_ = import_halo(state_.particles, keys, plan, exchanged_, periodic_box_, comm_);
+  copies_ = import_halo(state_.particles, keys, plan, exchanged_, periodic_box_, cube_width(),
+                        [this](std::uint64_t key) { return domains_.owner(key) == rank_; },
+                        comm_);
   if (copies_ > 0) keys = sort_by_key(state_.particles, frame_);
   return plan;
 }
@@ -312,7 +314,9 @@ void Simulation::make_peers(const HaloPlan& plan) {
   if (ranks_ == 1) return;
   const auto& keys = keys_;
   const std::vector<std::vector<PseudoParticle>> pseudo =
-      pseudo_particles(state_.particles, keys, plan.summarised, periodic_box_, rank_);
+      pseudo_particles(state_.particles, keys, plan.summarised, periodic_box_, rank_,
+                       cube_width(),
+                       [this](std::uint64_t key) { return domains_.owner(key) == rank_; });
   const int n = static_cast<int>(local_cell_.size());
   std::vector<int> owner(static_cast<std::size_t>(n), rank_);
   for (int c = 0; c < n; ++c) {

@@ -11,6 +11,7 @@
 
 #include <array>
 #include <cstdint>
+#include <functional>
 #include <vector>
 
 #include "stardag/particles.hpp"
@@ -63,10 +64,12 @@ struct PseudoParticle {
 };
 // The pseudo-particles of `summarised` (per rank, as HaloPlan has them) from sorted stores
 // and their keys; ids are unique on this rank and the same for the same input.
+// Each pseudo-particle lies within one ownership cube (keys [k, k + cube_width)) that
+// `owned` says is this rank's, so its key is this rank's whatever the cell's cube spans.
 std::vector<std::vector<PseudoParticle>> pseudo_particles(
     const Particles& particles, const std::array<std::vector<std::uint64_t>, kNumSpecies>& keys,
     const std::vector<std::vector<KeyRange>>& summarised, const std::array<double, 3>& box,
-    int rank);
+    int rank, std::uint64_t cube_width, const std::function<bool(std::uint64_t)>& owned);
 // Centre of mass of the particles with keys in `range` (minimum image about the first one if
 // periodic); `mass` 0 if none.
 void centre_of_mass(const Particles& particles,
@@ -84,6 +87,7 @@ HaloPlan plan_halo(const std::vector<CellBounds>& mine, const HaloOptions& optio
 std::size_t import_halo(Particles& particles,
                         const std::array<std::vector<std::uint64_t>, kNumSpecies>& keys,
                         const HaloPlan& plan, const std::array<bool, kNumSpecies>& species,
-                        const std::array<double, 3>& box, MPI_Comm comm);
+                        const std::array<double, 3>& box, std::uint64_t cube_width,
+                        const std::function<bool(std::uint64_t)>& owned, MPI_Comm comm);
 
 }  // namespace stardag

@@ -93,6 +93,9 @@ class Simulation {
   void decompose(const std::array<std::vector<double>, kNumSpecies>& costs);
   HaloPlan import_copies(std::array<std::vector<std::uint64_t>, kNumSpecies>& keys);
   void make_peers(const HaloPlan& plan);
+  std::uint64_t cube_width() const {  // keys per ownership cube
+    return std::uint64_t{1} << (3 * (kKeyBitsPerDimension - domains_.level));
+  }
   tasks::TaskGraph::Body make_body(tasks::TaskKind kind, int cell);
   tasks::TaskGraph::Start make_message(tasks::TaskKind kind, int peer);
   template <typename Fn>
