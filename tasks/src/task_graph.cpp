@@ -72,13 +72,12 @@ int TaskGraph::add_message(TaskKind kind, int cell, Start start) {
 }
 
 void TaskGraph::depend(int before, int after) {
-  if (before < 0 || after < 0 || static_cast<std::size_t>(before) >= outputs_.size() ||
-      static_cast<std::size_t>(after) >= inputs_.size())
+  const auto missing = [this](int id) {
+    return id < 0 || static_cast<std::size_t>(id) >= inputs_.size();
+  };
+  if (missing(before) || missing(after))
     throw std::out_of_range("TaskGraph::depend: no node " +
-                            std::to_string(before < 0 || static_cast<std::size_t>(before) >=
-                                                   outputs_.size()
-                                               ? before
-                                               : after));
+                            std::to_string(missing(before) ? before : after));
   tbb::flow::make_edge(*outputs_[before], *inputs_[after]);
   record_.add_edge(before, after);
   ++predecessors_[after];
