@@ -129,9 +129,9 @@ HaloPlan plan_halo(const std::vector<CellBounds>& mine, const HaloOptions& optio
 }
 
 void centre_of_mass(const Particles& particles,
-                    const std::array<std::vector<std::uint64_t>, kNumSpecies>& keys,
-                    KeyRange range, const std::array<double, 3>& box,
-                    std::array<double, 3>& position, double& mass) {
+                    const std::array<std::vector<std::uint64_t>, kNumSpecies>& keys, KeyRange range,
+                    const std::array<double, 3>& box, std::array<double, 3>& position,
+                    double& mass) {
   std::array<double, 3> sum{}, origin{};
   bool have_origin = false;
   mass = 0.0;

@@ -245,8 +245,7 @@ void Simulation::decompose(const std::array<std::vector<double>, kNumSpecies>& c
   migrate(state_.particles, keys, domains_, comm_);
 }
 
-HaloPlan Simulation::import_copies(
-    std::array<std::vector<std::uint64_t>, kNumSpecies>& keys) {
+HaloPlan Simulation::import_copies(std::array<std::vector<std::uint64_t>, kNumSpecies>& keys) {
   copies_ = 0;
   if (ranks_ == 1) return HaloPlan{};
   // The plan's cells are finer than the tasks' (a task cell at a domain boundary is often
@@ -302,9 +301,9 @@ HaloPlan Simulation::import_copies(
   const HaloPlan plan = plan_halo(bounds, options, comm_);
   exchanged_.fill(gravity_.has_value());
   exchanged_[g] = gravity_.has_value() || hydro_.has_value();
-  copies_ = import_halo(state_.particles, keys, plan, exchanged_, periodic_box_, cube_width(),
-                        [this](std::uint64_t key) { return domains_.owner(key) == rank_; },
-                        comm_);
+  copies_ = import_halo(
+      state_.particles, keys, plan, exchanged_, periodic_box_, cube_width(),
+      [this](std::uint64_t key) { return domains_.owner(key) == rank_; }, comm_);
   if (copies_ > 0) keys = sort_by_key(state_.particles, frame_);
   return plan;
 }
@@ -314,8 +313,7 @@ void Simulation::make_peers(const HaloPlan& plan) {
   if (ranks_ == 1) return;
   const auto& keys = keys_;
   const std::vector<std::vector<PseudoParticle>> pseudo =
-      pseudo_particles(state_.particles, keys, plan.summarised, periodic_box_, rank_,
-                       cube_width(),
+      pseudo_particles(state_.particles, keys, plan.summarised, periodic_box_, rank_, cube_width(),
                        [this](std::uint64_t key) { return domains_.owner(key) == rank_; });
   const int n = static_cast<int>(local_cell_.size());
   std::vector<int> owner(static_cast<std::size_t>(n), rank_);
@@ -382,8 +380,7 @@ void Simulation::make_peers(const HaloPlan& plan) {
     if (peer.send_cells.empty() && peer.receive_cells.empty()) continue;
     std::array<std::size_t, kNumSpecies> sending{}, receiving{};
     for (int s = 0; s < kNumSpecies; ++s) {
-      sending[s] = peer.send_particles[s].size() +
-                   (s == dm ? peer.pseudo.size() : std::size_t{0});
+      sending[s] = peer.send_particles[s].size() + (s == dm ? peer.pseudo.size() : std::size_t{0});
       for (int c : peer.receive_cells)
         receiving[s] += cells_.cells[cells_.top_level[c]].count(static_cast<Species>(s));
     }

@@ -4,9 +4,10 @@
 // the motion and growth of h allowed until the next rebuild; gravity: cells near enough that
 // the walk may open them) and sends copies of their particles. With gravity, every other cell
 // goes as pseudo-particles: one per non-empty octant, at its centre of mass with its mass
-// (dark-matter copies), so the walk sees all mass and, through the eight, its quadrupole. The copies ("foreign" particles)
-// sit in the same stores as the rank's own, sorted by key with them; messages of the step's
-// graph refresh them every step (see Simulation). The plan holds until the next rebuild.
+// (dark-matter copies), so the walk sees all mass and, through the eight, its quadrupole. The
+// copies ("foreign" particles) sit in the same stores as the rank's own, sorted by key with them;
+// messages of the step's graph refresh them every step (see Simulation). The plan holds until the
+// next rebuild.
 #include <mpi.h>
 
 #include <array>
@@ -25,10 +26,10 @@ struct KeyRange {
 // What the plan knows of one top-level cell of a rank.
 struct CellBounds {
   std::uint64_t key_begin = 0, key_end = 0;
-  std::array<double, 3> lo{}, hi{};  // box around the cell's gas, if it has any
+  std::array<double, 3> lo{}, hi{};          // box around the cell's gas, if it has any
   std::array<double, 3> all_lo{}, all_hi{};  // box around all its particles
-  double h_max = 0.0;                // largest smoothing length of its gas
-  double side = 0.0;                 // side of the cell's cube
+  double h_max = 0.0;                        // largest smoothing length of its gas
+  double side = 0.0;                         // side of the cell's cube
   int has_gas = 0;
 };
 
@@ -73,9 +74,9 @@ std::vector<std::vector<PseudoParticle>> pseudo_particles(
 // Centre of mass of the particles with keys in `range` (minimum image about the first one if
 // periodic); `mass` 0 if none.
 void centre_of_mass(const Particles& particles,
-                    const std::array<std::vector<std::uint64_t>, kNumSpecies>& keys,
-                    KeyRange range, const std::array<double, 3>& box,
-                    std::array<double, 3>& position, double& mass);
+                    const std::array<std::vector<std::uint64_t>, kNumSpecies>& keys, KeyRange range,
+                    const std::array<double, 3>& box, std::array<double, 3>& position,
+                    double& mass);
 
 // The plan (collective).
 HaloPlan plan_halo(const std::vector<CellBounds>& mine, const HaloOptions& options, MPI_Comm comm);

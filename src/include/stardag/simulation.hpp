@@ -164,8 +164,8 @@ class Simulation {
   std::vector<Tick> cell_next_tick_;
   std::vector<double> cell_moved_;  // bound on how far its particles moved since the rebuild
   std::vector<std::uint64_t> cell_active_;
-  std::vector<char> local_cell_;       // this rank's cells (the others hold copies)
-  std::vector<int> cell_of_gas_;       // the top-level cell of each gas particle
+  std::vector<char> local_cell_;  // this rank's cells (the others hold copies)
+  std::vector<int> cell_of_gas_;  // the top-level cell of each gas particle
   std::array<std::vector<std::uint64_t>, kNumSpecies> keys_;  // at the last rebuild
   std::vector<double> planned_h_max_;  // the cell's largest h when the halo was planned
   std::vector<double> cell_cost_;      // measured task seconds since the rebuild
