@@ -22,6 +22,7 @@ add_library(stardag_engine
   hydro_solver.cpp
   domain.cpp
   halo.cpp
+  particle_exchange.cpp
   cli.cpp
   ics/generators.cpp
   ics/uniform.cpp

@@ -8,6 +8,7 @@
 #include <string>
 
 #include "stardag/error.hpp"
+#include "stardag/particle_exchange.hpp"
 
 namespace stardag {
 namespace {
@@ -42,25 +43,6 @@ int as_count(std::size_t n) {
   if (n > static_cast<std::size_t>(std::numeric_limits<int>::max()))
     fail("domain exchange: {} values in one message exceed MPI's int counts", n);
   return static_cast<int>(n);
-}
-
-template <typename T>
-void exchange_column(const std::vector<T>& send, std::vector<T>& receive, int components,
-                     const std::vector<int>& send_counts, const std::vector<int>& receive_counts,
-                     MPI_Datatype type, MPI_Comm comm) {
-  const std::size_t ranks = send_counts.size();
-  std::vector<int> sc(ranks), rc(ranks), sd(ranks, 0), rd(ranks, 0);
-  for (std::size_t r = 0; r < ranks; ++r) {
-    sc[r] = send_counts[r] * components;
-    rc[r] = receive_counts[r] * components;
-    if (r > 0) {
-      sd[r] = sd[r - 1] + sc[r - 1];
-      rd[r] = rd[r - 1] + rc[r - 1];
-    }
-  }
-  receive.resize(static_cast<std::size_t>(rd[ranks - 1] + rc[ranks - 1]));
-  MPI_Alltoallv(send.data(), sc.data(), sd.data(), type, receive.data(), rc.data(), rd.data(), type,
-                comm);
 }
 
 // The cut positions (cube indices, ranks + 1 of them) as cube owners.
@@ -558,37 +540,8 @@ std::size_t migrate(Particles& particles,
     std::iota(order.begin(), order.end(), std::size_t{0});
     std::stable_sort(order.begin(), order.end(),
                      [&](std::size_t a, std::size_t b) { return destination[a] < destination[b]; });
-    store.permute(order);
     sent += store.size() - static_cast<std::size_t>(send_counts[static_cast<std::size_t>(rank)]);
-    std::vector<int> receive_counts(static_cast<std::size_t>(ranks), 0);
-    MPI_Alltoall(send_counts.data(), 1, MPI_INT, receive_counts.data(), 1, MPI_INT, comm);
-    const std::size_t received =
-        std::accumulate(receive_counts.begin(), receive_counts.end(), std::size_t{0});
-
-    ParticleStore incoming(s);
-    incoming.resize(received);
-    for (const FieldInfo& info : all_fields()) {
-      if (!store.has(info.field)) continue;
-      if (info.type == ValueType::id) {
-        const std::vector<std::uint64_t> send(store.ids().begin(), store.ids().end());
-        std::vector<std::uint64_t> receive;
-        exchange_column(send, receive, 1, send_counts, receive_counts, MPI_UINT64_T, comm);
-        std::copy(receive.begin(), receive.end(), incoming.ids().begin());
-      } else if (info.type == ValueType::integer) {
-        const auto column = store.integer(info.field);
-        const std::vector<std::int64_t> send(column.begin(), column.end());
-        std::vector<std::int64_t> receive;
-        exchange_column(send, receive, 1, send_counts, receive_counts, MPI_INT64_T, comm);
-        std::copy(receive.begin(), receive.end(), incoming.integer(info.field).begin());
-      } else {
-        const auto column = store.real(info.field);
-        const std::vector<double> send(column.begin(), column.end());
-        std::vector<double> receive;
-        exchange_column(send, receive, info.components, send_counts, receive_counts, MPI_DOUBLE,
-                        comm);
-        std::copy(receive.begin(), receive.end(), incoming.real(info.field).begin());
-      }
-    }
+    ParticleStore incoming = exchange_particles(store, order, send_counts, comm);
     store = std::move(incoming);
   }
   return sent;

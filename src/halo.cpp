@@ -7,6 +7,7 @@
 #include <type_traits>
 
 #include "stardag/error.hpp"
+#include "stardag/particle_exchange.hpp"
 
 namespace stardag {
 namespace {
@@ -71,25 +72,6 @@ bool within_reach(const CellBounds& a, const CellBounds& b, const HaloOptions& o
   const double reach = options.reach_factor * std::max(a.h_max, b.h_max) +
                        options.motion_fraction * (a.side + b.side);
   return box_gap(a, b, options.periodic_box) < reach;
-}
-
-template <typename T>
-void exchange(const std::vector<T>& send, std::vector<T>& receive, int components,
-              const std::vector<int>& send_counts, const std::vector<int>& receive_counts,
-              MPI_Datatype type, MPI_Comm comm) {
-  const std::size_t ranks = send_counts.size();
-  std::vector<int> sc(ranks), rc(ranks), sd(ranks, 0), rd(ranks, 0);
-  for (std::size_t r = 0; r < ranks; ++r) {
-    sc[r] = send_counts[r] * components;
-    rc[r] = receive_counts[r] * components;
-    if (r > 0) {
-      sd[r] = sd[r - 1] + sc[r - 1];
-      rd[r] = rd[r - 1] + rc[r - 1];
-    }
-  }
-  receive.resize(static_cast<std::size_t>(rd[ranks - 1] + rc[ranks - 1]));
-  MPI_Alltoallv(send.data(), sc.data(), sd.data(), type, receive.data(), rc.data(), rd.data(), type,
-                comm);
 }
 
 }  // namespace
@@ -243,35 +225,8 @@ std::size_t import_halo(Particles& particles,
           ++send_counts[static_cast<std::size_t>(r)];
         }
     }
-    std::vector<int> receive_counts(static_cast<std::size_t>(ranks), 0);
-    MPI_Alltoall(send_counts.data(), 1, MPI_INT, receive_counts.data(), 1, MPI_INT, comm);
-    const std::size_t received =
-        std::accumulate(receive_counts.begin(), receive_counts.end(), std::size_t{0});
-    ParticleStore incoming(s);
-    incoming.resize(received);
-    for (const FieldInfo& info : all_fields()) {
-      if (!store.has(info.field)) continue;
-      if (info.type == ValueType::id) {
-        std::vector<std::uint64_t> out(indices.size()), in;
-        for (std::size_t j = 0; j < indices.size(); ++j) out[j] = store.ids()[indices[j]];
-        exchange(out, in, 1, send_counts, receive_counts, MPI_UINT64_T, comm);
-        std::copy(in.begin(), in.end(), incoming.ids().begin());
-      } else if (info.type == ValueType::integer) {
-        const auto column = store.integer(info.field);
-        std::vector<std::int64_t> out(indices.size()), in;
-        for (std::size_t j = 0; j < indices.size(); ++j) out[j] = column[indices[j]];
-        exchange(out, in, 1, send_counts, receive_counts, MPI_INT64_T, comm);
-        std::copy(in.begin(), in.end(), incoming.integer(info.field).begin());
-      } else {
-        const auto column = store.real(info.field);
-        const int c = info.components;
-        std::vector<double> out(indices.size() * static_cast<std::size_t>(c)), in;
-        for (std::size_t j = 0; j < indices.size(); ++j)
-          for (int q = 0; q < c; ++q) out[c * j + q] = column[c * indices[j] + q];
-        exchange(out, in, c, send_counts, receive_counts, MPI_DOUBLE, comm);
-        std::copy(in.begin(), in.end(), incoming.real(info.field).begin());
-      }
-    }
+    const ParticleStore incoming = exchange_particles(store, indices, send_counts, comm);
+    const std::size_t received = incoming.size();
     if (store.size() != own) store.resize(own);
     store.append(incoming);
     received_total += received;
