@@ -264,39 +264,10 @@ void HydroSolver::note_bins(int cell, const ParticleStore& gas) {
 }
 
 void HydroSolver::import_cell(int cell, const ParticleStore& gas) {
-  const hydro::IndexRange range = gas_range(cell);
-  CellState& state = cell_state_[cell];
-  state.has_gas = range.size() > 0;
-  state.chunks.clear();
-  if (!state.has_gas) return;
-  const auto pos = gas.real(Field::coordinates);
   const auto bins = gas.integer(Field::time_bin);
-  constexpr double kHuge = std::numeric_limits<double>::max();
-  std::array<double, 3> cell_lo{kHuge, kHuge, kHuge}, cell_hi{-kHuge, -kHuge, -kHuge};
-  for (std::size_t first = range.begin; first < range.end; first += kChunk) {
-    const std::size_t last = std::min(first + kChunk, range.end);
-    std::array<double, 3> lo{kHuge, kHuge, kHuge}, hi{-kHuge, -kHuge, -kHuge};
-    for (std::size_t i = first; i < last; ++i) {
-      for (int k = 0; k < 3; ++k) {
-        lo[k] = std::min(lo[k], pos[3 * i + k]);
-        hi[k] = std::max(hi[k], pos[3 * i + k]);
-      }
-      start_bins_[i] = bins[i] < 0 ? hydro::kNoNeighbourBin : static_cast<hydro::TimeBin>(bins[i]);
-    }
-    hydro::CandidateCell chunk;
-    chunk.range = {first, last};
-    for (int k = 0; k < 3; ++k) {
-      chunk.centre[k] = 0.5 * (lo[k] + hi[k]);
-      chunk.half_width[k] = 0.5 * (hi[k] - lo[k]);
-      cell_lo[k] = std::min(cell_lo[k], lo[k]);
-      cell_hi[k] = std::max(cell_hi[k], hi[k]);
-    }
-    state.chunks.push_back(chunk);
-  }
-  for (int k = 0; k < 3; ++k) {
-    state.centre[k] = 0.5 * (cell_lo[k] + cell_hi[k]);
-    state.half_width[k] = 0.5 * (cell_hi[k] - cell_lo[k]);
-  }
+  box_chunks(cell, gas, [&](std::size_t i) {
+    start_bins_[i] = bins[i] < 0 ? hydro::kNoNeighbourBin : static_cast<hydro::TimeBin>(bins[i]);
+  });
 }
 
 void HydroSolver::import_densities(int cell, const ParticleStore& gas) {

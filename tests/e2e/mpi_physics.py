@@ -153,8 +153,9 @@ tasks: {cell_max_particles: 100}
         dx = np.median(np.linalg.norm(got["Coordinates"] - ref["Coordinates"], axis=1))
         drho = np.median(np.abs(got["Density"] / ref["Density"] - 1))
         print(f"np{ranks}: median |dx| {dx:.2e}, median |drho/rho| {drho:.2e}")
-        # Gravity trees differ with the decomposition: differences at the tree's error.
-        check(dx < 1e-3 and drho < 1e-2, f"np{ranks}: Evrard state differs: {dx:.2e} {drho:.2e}")
+        # Gravity trees (and far cells' pseudo-particles) differ with the decomposition:
+        # measured ~1e-6 at t = 0.3; a missing neighbour or a stale copy gives far more.
+        check(dx < 1e-5 and drho < 1e-4, f"np{ranks}: Evrard state differs: {dx:.2e} {drho:.2e}")
     print("ok: Evrard collapse on 2 and 3 ranks follows the 1-rank run")
 
 

@@ -128,6 +128,10 @@ class HydroSolver {
     bool has_gas = false;
     bool changed = false;  // some chunk below renewed or woke a bin this step (after time_step)
   };
+  // The cell's chunks and their boxes (and the cell's), calling each(i) on every gas particle
+  // in the same pass.
+  template <typename Each>
+  void box_chunks(int cell, const ParticleStore& gas, Each&& each);
   void ensure_boxes();
   void ensure_reach();
   // The largest h of each chunk of the cell and of the cell.
@@ -197,42 +201,24 @@ class HydroSolver {
   std::vector<physics::hydro::TimeBin> start_bins_, force_min_bins_;
 };
 
-template <typename Lag>
-void HydroSolver::predict_cell(int cell, ParticleStore& gas, double drift_dt, Lag&& lag) {
+template <typename Each>
+void HydroSolver::box_chunks(int cell, const ParticleStore& gas, Each&& each) {
   const physics::hydro::IndexRange range = gas_range(cell);
   CellState& state = cell_state_[cell];
   state.has_gas = range.size() > 0;
   state.chunks.clear();
   if (!state.has_gas) return;
   const auto pos = gas.real(Field::coordinates);
-  const auto vel = gas.real(Field::velocities);
-  const auto grav = gas.real(Field::acceleration);
-  const auto hydro = gas.real(Field::hydro_acceleration);
-  const auto entropy = gas.real(Field::entropy);
-  const auto entropy_rate = gas.real(Field::entropy_rate);
-  const auto div_v = gas.real(Field::velocity_divergence);
-  const auto bins = gas.integer(Field::time_bin);
-  auto rho = gas.real(Field::density);
-  auto h = gas.real(Field::smoothing_length);
   constexpr double kHuge = std::numeric_limits<double>::max();
   std::array<double, 3> cell_lo{kHuge, kHuge, kHuge}, cell_hi{-kHuge, -kHuge, -kHuge};
   for (std::size_t first = range.begin; first < range.end; first += kChunk) {
     const std::size_t last = std::min(first + kChunk, range.end);
     std::array<double, 3> lo{kHuge, kHuge, kHuge}, hi{-kHuge, -kHuge, -kHuge};
     for (std::size_t i = first; i < last; ++i) {
-      const double dt = lag(i);
+      each(i);
       for (int k = 0; k < 3; ++k) {
-        predicted_velocities_[3 * i + k] =
-            vel[3 * i + k] + (grav[3 * i + k] + hydro[3 * i + k]) * dt;
         lo[k] = std::min(lo[k], pos[3 * i + k]);
         hi[k] = std::max(hi[k], pos[3 * i + k]);
-      }
-      predicted_entropies_[i] = entropy[i] + entropy_rate[i] * dt;
-      start_bins_[i] = bins[i] < 0 ? physics::hydro::kNoNeighbourBin
-                                   : static_cast<physics::hydro::TimeBin>(bins[i]);
-      if (drift_dt != 0.0 && div_v[i] != 0.0) {  // Gadget-2's prediction, first order in div v dt
-        rho[i] = physics::hydro::predict_density(rho[i], div_v[i], drift_dt);
-        h[i] = physics::hydro::predict_smoothing_length(h[i], div_v[i], drift_dt);
       }
     }
     physics::hydro::CandidateCell chunk;
@@ -249,6 +235,31 @@ void HydroSolver::predict_cell(int cell, ParticleStore& gas, double drift_dt, La
     state.centre[k] = 0.5 * (cell_lo[k] + cell_hi[k]);
     state.half_width[k] = 0.5 * (cell_hi[k] - cell_lo[k]);
   }
+}
+
+template <typename Lag>
+void HydroSolver::predict_cell(int cell, ParticleStore& gas, double drift_dt, Lag&& lag) {
+  const auto vel = gas.real(Field::velocities);
+  const auto grav = gas.real(Field::acceleration);
+  const auto hydro = gas.real(Field::hydro_acceleration);
+  const auto entropy = gas.real(Field::entropy);
+  const auto entropy_rate = gas.real(Field::entropy_rate);
+  const auto div_v = gas.real(Field::velocity_divergence);
+  const auto bins = gas.integer(Field::time_bin);
+  auto rho = gas.real(Field::density);
+  auto h = gas.real(Field::smoothing_length);
+  box_chunks(cell, gas, [&](std::size_t i) {
+    const double dt = lag(i);
+    for (int k = 0; k < 3; ++k)
+      predicted_velocities_[3 * i + k] = vel[3 * i + k] + (grav[3 * i + k] + hydro[3 * i + k]) * dt;
+    predicted_entropies_[i] = entropy[i] + entropy_rate[i] * dt;
+    start_bins_[i] = bins[i] < 0 ? physics::hydro::kNoNeighbourBin
+                                 : static_cast<physics::hydro::TimeBin>(bins[i]);
+    if (drift_dt != 0.0 && div_v[i] != 0.0) {  // Gadget-2's prediction, first order in div v dt
+      rho[i] = physics::hydro::predict_density(rho[i], div_v[i], drift_dt);
+      h[i] = physics::hydro::predict_smoothing_length(h[i], div_v[i], drift_dt);
+    }
+  });
 }
 
 template <typename Active>
