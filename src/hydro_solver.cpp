@@ -83,7 +83,7 @@ void HydroSolver::ensure_force_inputs(int chunk, const ParticleStore& gas) {
     ready.store(epoch_, std::memory_order_release);
     return;
   }
-  // Another task is making them (a chunk of 32 particles: a microsecond).
+  // Another task is making them (a chunk of 16 particles: under a microsecond).
   while (ready.load(std::memory_order_acquire) != epoch_) std::this_thread::yield();
 }
 
@@ -405,21 +405,27 @@ std::uint64_t HydroSolver::limiter_cell(int cell, const ParticleStore& gas) {
   // A particle that renewed its step got, from its force loop, the smallest bin among its
   // neighbours as they stood at the start of the step (right for all that did not change
   // since); against the chunks that changed it is checked here, like everyone else.
-  const auto lowest_for = [&](std::size_t i) {
+  const auto lowest_for = [&](std::size_t i, std::int64_t lowest_changed_near) {
     return begins[i] == now_ && force_min_bins_[i] != hydro::kNoNeighbourBin
-               ? std::min<std::int64_t>(lowest_changed, force_min_bins_[i])
-               : lowest_changed;
+               ? std::min<std::int64_t>(lowest_changed_near, force_min_bins_[i])
+               : lowest_changed_near;
   };
   std::uint64_t checked = 0;
   for (std::size_t k = 0; k < state.chunks.size(); ++k) {
     const hydro::CandidateCell& chunk = state.chunks[k];
     bool any = false;
     for (std::size_t i = chunk.range.begin; i < chunk.range.end && !any; ++i)
-      any = limited(bins[i], lowest_for(i));
+      any = limited(bins[i], lowest_for(i, lowest_changed));
     if (!any) continue;
     filter(chunk, chunk.h_max, true, changed, candidates);
+    // The lowest bin among the changed chunks that can reach this one: most sleeping chunks
+    // near fast gas are in reach of none of its faster chunks, and need no particle loop.
+    std::int64_t lowest_near = std::numeric_limits<std::int64_t>::max();
+    for (const hydro::CandidateCell& near : candidates)
+      for (std::size_t j = near.range.begin; j < near.range.end; ++j)
+        lowest_near = std::min(lowest_near, bins[j]);
     for (std::size_t i = chunk.range.begin; i < chunk.range.end; ++i) {
-      if (!limited(bins[i], lowest_for(i))) continue;
+      if (!limited(bins[i], lowest_for(i, lowest_near))) continue;
       int lowest = hydro::min_neighbour_bin(particles, i, candidates, box_);
       if (begins[i] == now_) lowest = std::min<int>(lowest, force_min_bins_[i]);
       const int allowed = hydro::limit_time_bin(static_cast<int>(bins[i]), lowest);

@@ -25,6 +25,10 @@ Figures (printed as one JSON object):
                         active: on the other rows the inactive particles' energies are
                         first-order predictions)
   smoothing_length_at_peak   mean h of the particles in the peak bin
+  directional_peaks     the peak radius error of the particles near the lattice axes (largest
+                        direction cosine > 0.95) and near the body diagonals (< 0.62): on a
+                        lattice the blast is not spherical, and the spherical bins average
+                        the two
 As a module: figures = analyse(output_dir, snapshot=None); plot(output_dir, snapshot, png).
 """
 import sys
@@ -118,6 +122,13 @@ def analyse(output_dir, snapshot=None):
             fit = float(np.clip(-b / (2 * a), xs[0], xs[-1]))
     in_peak = (r >= edges[k]) & (r < edges[k + 1])
 
+    directional = {}
+    cosine = np.abs(snap.offsets(CENTRE)).max(axis=1) / np.maximum(r, 1e-300)
+    for name, near in (("axes", cosine > 0.95), ("diagonals", cosine < 0.62)):
+        rho_dir, _ = bin_means(r[near], rho[near], edges)
+        if np.any(np.isfinite(rho_dir)):
+            directional[name] = float(centres[int(np.nanargmax(rho_dir))] / R - 1.0)
+
     inner = filled & (edges[1:] <= 1.5 * R)
     rho_exact = exact_shell_average(exact, edges, t, energy, rho0)
     l1 = float(np.mean(np.abs(rho_bin[inner] - rho_exact[inner])))
@@ -141,6 +152,7 @@ def analyse(output_dir, snapshot=None):
         "smoothing_length_at_peak": float(np.mean(h[in_peak])),
         "l1_density": l1,
         "l1_bins": int(inner.sum()),
+        "directional_peaks": directional,
     }
     try:
         figures["energy"] = energy_figures(output_dir, t)

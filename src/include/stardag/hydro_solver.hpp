@@ -117,7 +117,7 @@ class HydroSolver {
     std::vector<physics::hydro::CandidateCell> chunks;
     std::vector<Pending> pending;  // density -> ghost
   };
-  static constexpr std::size_t kChunk = 32;
+  static constexpr std::size_t kChunk = 16;
 
   // The boxes (after the drifts) and largest h (after the ghosts) of every node of the cell
   // tree, bottom-up, made once per step by whichever task needs them first.
