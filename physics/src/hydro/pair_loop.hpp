@@ -102,11 +102,7 @@ STARDAG_HYDRO_INLINE void for_each_batch(const Separation<kPeriodic>& sep,
       n = 0;
     }
   };
-  for (const Range& candidate : candidates) {
-    const IndexRange& range = range_of(candidate);
-    if constexpr (std::is_same_v<Range, CandidateCell>) {
-      if (!sep.reaches(candidate, reach2(candidate))) continue;
-    }
+  const auto scan = [&](const IndexRange& range) STARDAG_HYDRO_LAMBDA {
     for (std::size_t first = range.begin; first < range.end;) {
       const std::size_t count = std::min(kScan - fill, range.end - first);
       for (std::size_t c = 0; c < count; ++c) {
@@ -121,6 +117,24 @@ STARDAG_HYDRO_INLINE void for_each_batch(const Separation<kPeriodic>& sep,
       first += count;
       if (fill == kScan) compact();
     }
+  };
+  if constexpr (std::is_same_v<Range, CandidateCell>) {
+    // The box tests of a block of candidates first, in a loop of their own without
+    // branches (it pipelines, where a test between particle scans stalls on its branch);
+    // then the particles of the boxes in reach.
+    constexpr std::size_t kBoxes = 64;
+    alignas(64) std::uint8_t in_reach[kBoxes];
+    for (std::size_t block = 0; block < candidates.size(); block += kBoxes) {
+      const std::size_t boxes = std::min(kBoxes, candidates.size() - block);
+      for (std::size_t b = 0; b < boxes; ++b) {
+        const CandidateCell& cell = candidates[block + b];
+        in_reach[b] = sep.reaches(cell, reach2(cell)) ? 1 : 0;
+      }
+      for (std::size_t b = 0; b < boxes; ++b)
+        if (in_reach[b]) scan(candidates[block + b].range);
+    }
+  } else {
+    for (const Range& candidate : candidates) scan(range_of(candidate));
   }
   compact();
   if (n > 0) batch(hit_j, hit_r2, n);
