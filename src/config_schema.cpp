@@ -110,6 +110,13 @@ const std::vector<KeySpec>& schema() {
        .default_value = "true",
        .doc = "Balsara (1995) switch on the viscosity (Gadget-2); false: full viscosity in "
               "shear flows too"},
+      {.path = "hydro.max_bin_difference",
+       .type = KeyType::integer,
+       .default_value = "2",
+       .doc = "time-step limiter: most time bins a gas particle may lie above any neighbour "
+              "(2: steps at most 4 times longer, as SWIFT; sleeping neighbours are woken)",
+       .min = 0.0,
+       .max = 8.0},
       {.path = "hydro.courant",
        .type = KeyType::real,
        .default_value = "0.15",

@@ -13,6 +13,7 @@ HydroSolver::HydroSolver(const Config& config, const std::array<double, 3>& peri
     : gamma_(config.real("hydro.gamma")),
       courant_(config.real("hydro.courant")),
       balsara_switch_(config.boolean("hydro.balsara")),
+      max_bin_difference_(static_cast<int>(config.integer("hydro.max_bin_difference"))),
       box_(periodic_box) {
   smoothing_.neighbours = config.real("hydro.neighbours");
   smoothing_.tolerance = config.real("hydro.neighbour_deviation");
@@ -396,9 +397,10 @@ std::uint64_t HydroSolver::limiter_cell(int cell, const ParticleStore& gas) {
   // neighbour there runs more than the margin faster.
   std::int64_t lowest_changed = std::numeric_limits<std::int64_t>::max();
   for (const int id : ids) lowest_changed = std::min(lowest_changed, chunk_min_bin_[id]);
-  const auto limited = [](std::int64_t bin, std::int64_t lowest) {
+  const int margin = max_bin_difference_;
+  const auto limited = [margin](std::int64_t bin, std::int64_t lowest) {
     return lowest != std::numeric_limits<std::int64_t>::max() &&
-           hydro::limit_time_bin(static_cast<int>(bin), static_cast<int>(lowest)) < bin;
+           hydro::limit_time_bin(static_cast<int>(bin), static_cast<int>(lowest), margin) < bin;
   };
   const hydro::LimiterParticles particles{gas.real(Field::coordinates),
                                           gas.real(Field::smoothing_length), bins};
@@ -428,7 +430,7 @@ std::uint64_t HydroSolver::limiter_cell(int cell, const ParticleStore& gas) {
       if (!limited(bins[i], lowest_for(i, lowest_near))) continue;
       int lowest = hydro::min_neighbour_bin(particles, i, candidates, box_);
       if (begins[i] == now_) lowest = std::min<int>(lowest, force_min_bins_[i]);
-      const int allowed = hydro::limit_time_bin(static_cast<int>(bins[i]), lowest);
+      const int allowed = hydro::limit_time_bin(static_cast<int>(bins[i]), lowest, margin);
       if (allowed < bins[i]) wake_bins_[i] = allowed;
       ++checked;
     }

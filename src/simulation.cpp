@@ -837,13 +837,15 @@ void Simulation::apply_wake_ups(int c) {
     }
     // A sleeping particle: its step is cut to end at the next tick of the shorter bin, and its
     // opening kick corrected to the middle of that step (as SWIFT's limiter does), with the
-    // acceleration and entropy rate of its last force computation.
+    // acceleration and entropy rate of its last force computation. When the new step starts
+    // now, the opening kick below gives its first half: the correction then stops at now.
     const double old_middle = step_middle_time(gas, i);
     const Tick length = Timeline::step_ticks(bin);
     const Tick end = (now_ / length + 1) * length;
     bins[i] = bin;
     begins[i] = end - length;
-    kick_particle(gas, i, step_middle_time(gas, i) - old_middle);
+    const double opened_to = begins[i] == now_ ? timeline_.time(now_) : step_middle_time(gas, i);
+    kick_particle(gas, i, opened_to - old_middle);
   }
   hydro_->note_wake_ups(c, changed);
   if (!changed) return;

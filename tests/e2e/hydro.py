@@ -5,6 +5,11 @@
                    one smoothing length of the exact position, L1(rho) falling with n;
   sedov            Sedov blast on a 32^3 lattice to t = 0.05: the radius of the density peak
                    within 4% x 64/n of the exact shock radius, energy kept to 5e-3;
+  wake_ups         a mild blast (pressure contrast ~6, 32^3) with hydro.max_bin_difference = 0,
+                   so that sleeping neighbours are woken all the time, half of them at the
+                   start of their new step: total energy kept to 2e-4 on synchronised rows
+                   (a double opening kick of those gave 6.7e-4; with every wake-up right
+                   5.4e-5, as without wake-ups);
   evrard           Evrard collapse of 2176 particles to t = 3: start energies as expected,
                    total energy kept to 1%, thermal energy peaking between t = 0.8 and 1.3;
   gresho           Gresho-Chan vortex at n = 16 and 32 to t = 1: L1(v_phi) falls with n;
@@ -127,6 +132,23 @@ def case_sedov(cwd):
     verdict(failures)
     print(f"ok: Sedov n={n}: peak at {f['peak_radius']:.4f} vs R = {f['shock_radius_exact']:.4f} "
           f"({f['peak_radius_error']:+.2%}); |dE/E| <= {e['max_relative_change_synchronised']:.1e}")
+
+
+def case_wake_ups(cwd):
+    out = simulate(cwd, "sedov", "out", "ics.injection_particles=3959", "ics.pressure=1",
+                   "time.end=0.1", "time.max_step=0.01", "output.times=[0.1]",
+                   "hydro.max_bin_difference=0")
+    e = sedov.energy_figures(out, 0.1)
+    report("wake-ups", e)
+    failures = []
+    if not e["synchronised_rows"] >= 10:
+        failures.append(f"only {e['synchronised_rows']} synchronised rows")
+    if not e["max_relative_change_synchronised"] < 2e-4:
+        failures.append(f"energy drifted by {e['max_relative_change_synchronised']:.2e} "
+                        "on synchronised rows (limit 2e-4)")
+    verdict(failures)
+    print(f"ok: mild blast, every neighbour on one bin: |dE/E| <= "
+          f"{e['max_relative_change_synchronised']:.1e}")
 
 
 def case_evrard(cwd):

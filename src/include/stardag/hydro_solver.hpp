@@ -163,7 +163,8 @@ class HydroSolver {
 
   double gamma_;
   double courant_;
-  bool balsara_switch_;  // hydro.balsara; off: the viscosity acts at full strength everywhere
+  bool balsara_switch_;     // hydro.balsara; off: the viscosity acts at full strength everywhere
+  int max_bin_difference_;  // hydro.max_bin_difference: the limiter's largest neighbour bin gap
   physics::hydro::SmoothingLengthParams smoothing_;
   physics::hydro::ForceParams force_params_;
   std::array<double, 3> box_;
