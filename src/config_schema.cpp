@@ -117,6 +117,11 @@ const std::vector<KeySpec>& schema() {
               "(2: steps at most 4 times longer, as SWIFT; sleeping neighbours are woken)",
        .min = 0.0,
        .max = 8.0},
+      {.path = "hydro.signal_wake_up",
+       .type = KeyType::boolean,
+       .default_value = "true",
+       .doc = "also wake sleeping gas when the signal velocity with its neighbours, as they are "
+              "now, asks for a shorter step than its bin (false: bins alone, as SWIFT)"},
       {.path = "hydro.courant",
        .type = KeyType::real,
        .default_value = "0.15",

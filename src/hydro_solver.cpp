@@ -14,6 +14,7 @@ HydroSolver::HydroSolver(const Config& config, const std::array<double, 3>& peri
       courant_(config.real("hydro.courant")),
       balsara_switch_(config.boolean("hydro.balsara")),
       max_bin_difference_(static_cast<int>(config.integer("hydro.max_bin_difference"))),
+      signal_wake_ups_(config.boolean("hydro.signal_wake_up")),
       box_(periodic_box) {
   smoothing_.neighbours = config.real("hydro.neighbours");
   smoothing_.tolerance = config.real("hydro.neighbour_deviation");
@@ -380,7 +381,8 @@ std::uint64_t HydroSolver::ghost_cell(int cell, ParticleStore& gas, bool initial
   return range.size();
 }
 
-std::uint64_t HydroSolver::limiter_cell(int cell, const ParticleStore& gas) {
+std::uint64_t HydroSolver::limiter_cell(int cell, const ParticleStore& gas,
+                                        const Timeline& timeline) {
   const CellState& state = cell_state_[cell];
   const hydro::IndexRange range = gas_range(cell);
   for (std::size_t i = range.begin; i < range.end; ++i) wake_bins_[i] = -1;
@@ -392,6 +394,13 @@ std::uint64_t HydroSolver::limiter_cell(int cell, const ParticleStore& gas) {
   std::vector<int> ids;
   gather(cell, state.h_max, true, changed, &ids, true);
   if (changed.empty()) return 0;
+  // Signal wake-ups read the sound speeds of the changed chunks and of the cell's own.
+  const bool by_signal = signal_wake_ups_;
+  if (by_signal) {
+    for (const int id : ids) ensure_force_inputs(id, gas);
+    for (std::size_t k = 0; k < state.chunks.size(); ++k)
+      ensure_force_inputs(first_chunk_[cell] + static_cast<int>(k), gas);
+  }
   // The limit was met against every neighbour when its bin last changed; so a particle needs
   // checking only against the chunks whose bins changed this step, and nothing at all if no
   // neighbour there runs more than the margin faster.
@@ -403,7 +412,9 @@ std::uint64_t HydroSolver::limiter_cell(int cell, const ParticleStore& gas) {
            hydro::limit_time_bin(static_cast<int>(bin), static_cast<int>(lowest), margin) < bin;
   };
   const hydro::LimiterParticles particles{gas.real(Field::coordinates),
-                                          gas.real(Field::smoothing_length), bins};
+                                          gas.real(Field::smoothing_length), bins,
+                                          predicted_velocities_, sound_speeds_};
+  const auto h = gas.real(Field::smoothing_length);
   // A particle that renewed its step got, from its force loop, the smallest bin among its
   // neighbours as they stood at the start of the step (right for all that did not change
   // since); against the chunks that changed it is checked here, like everyone else.
@@ -417,9 +428,11 @@ std::uint64_t HydroSolver::limiter_cell(int cell, const ParticleStore& gas) {
     const hydro::CandidateCell& chunk = state.chunks[k];
     bool any = false;
     for (std::size_t i = chunk.range.begin; i < chunk.range.end && !any; ++i)
-      any = limited(bins[i], lowest_for(i, lowest_changed));
+      any = limited(bins[i], lowest_for(i, lowest_changed)) ||
+            (by_signal && begins[i] != now_ && bins[i] > lowest_changed);
     if (!any) continue;
     filter(chunk, chunk.h_max, true, changed, candidates);
+    if (candidates.empty()) continue;
     // The lowest bin among the changed chunks that can reach this one: most sleeping chunks
     // near fast gas are in reach of none of its faster chunks, and need no particle loop.
     std::int64_t lowest_near = std::numeric_limits<std::int64_t>::max();
@@ -427,6 +440,22 @@ std::uint64_t HydroSolver::limiter_cell(int cell, const ParticleStore& gas) {
       for (std::size_t j = near.range.begin; j < near.range.end; ++j)
         lowest_near = std::min(lowest_near, bins[j]);
     for (std::size_t i = chunk.range.begin; i < chunk.range.end; ++i) {
+      // A sleeping particle next to faster gas: the limiter's bin, or shorter if the signal
+      // velocity with its neighbours as they are now asks for it (the Courant condition it
+      // would get from a force loop now), so that a shock never runs into sleeping gas.
+      if (by_signal && begins[i] != now_ && bins[i] > lowest_near) {
+        const hydro::NeighbourSignal signal =
+            hydro::neighbour_signal(particles, i, candidates, box_);
+        int allowed = hydro::limit_time_bin(static_cast<int>(bins[i]), signal.min_bin, margin);
+        if (signal.max_signal_velocity > 0.0) {
+          const int courant = timeline.bin_for(
+              hydro::courant_time_step(h[i], signal.max_signal_velocity, courant_));
+          allowed = std::min(allowed, std::max(courant, 0));
+        }
+        if (allowed < bins[i]) wake_bins_[i] = allowed;
+        ++checked;
+        continue;
+      }
       if (!limited(bins[i], lowest_for(i, lowest_near))) continue;
       int lowest = hydro::min_neighbour_bin(particles, i, candidates, box_);
       if (begins[i] == now_) lowest = std::min<int>(lowest, force_min_bins_[i]);

@@ -669,7 +669,7 @@ std::uint64_t Simulation::force_cell(int c) {
 }
 
 std::uint64_t Simulation::limiter_cell(int c) {
-  return hydro_->limiter_cell(c, state_.particles[Species::gas]);
+  return hydro_->limiter_cell(c, state_.particles[Species::gas], timeline_);
 }
 
 std::uint64_t Simulation::gravity_cell(int c) {

@@ -10,6 +10,7 @@
 #include <random>
 
 #include "stardag/physics/hydro/eos.hpp"
+#include "stardag/physics/hydro/limiter.hpp"
 #include "stardag/physics/hydro/timestep.hpp"
 #include "stardag/physics/hydro/viscosity.hpp"
 #include "stardag/physics/kinematics.hpp"
@@ -186,6 +187,36 @@ TEST(HydroForce, CandidateCellsGiveTheSameForces) {
     ASSERT_EQ(a.max_signal_velocity, b.max_signal_velocity) << i;
     ASSERT_EQ(a.neighbours, b.neighbours) << i;
   }
+}
+
+// The limiter's signal wake-up (limiter.hpp) sees the neighbours a force loop sees: the same
+// largest signal velocity and smallest bin, from the same predicted velocities and sound speeds.
+TEST(HydroLimiter, NeighbourSignalIsWhatTheForceLoopFinds) {
+  Gas gas = testing::random_cloud(1500, 33);
+  gas.box = {2.0, 1.0, 1.0};
+  for (std::size_t i = 0; i < gas.size(); ++i)
+    for (int k = 0; k < 3; ++k) gas.pos[3 * i + k] = wrap(gas.pos[3 * i + k], gas.box[k]);
+  std::vector<CandidateCell> cells = testing::sort_into_cells(gas, 5);
+  gas.solve(40.0, 1e-6);
+  gas.prepare(kGamma);
+  testing::update_h_max(cells, gas);
+  std::vector<TimeBin> bins(gas.size());
+  std::vector<std::int64_t> wide_bins(gas.size());
+  for (std::size_t i = 0; i < gas.size(); ++i) {
+    bins[i] = static_cast<TimeBin>(3 + (i * 7919) % 11);
+    wide_bins[i] = bins[i];
+  }
+  const LimiterParticles particles{gas.pos, gas.h, wide_bins, gas.vel, gas.c};
+  std::size_t approaching = 0;
+  for (std::size_t i = 0; i < gas.size(); i += 3) {
+    const HydroForce f = hydro_force(gas.force_view(bins), i, cells, gas.box, {1.0, kGamma});
+    const NeighbourSignal s = neighbour_signal(particles, i, cells, gas.box);
+    ASSERT_EQ(s.max_signal_velocity, f.max_signal_velocity) << i;
+    ASSERT_EQ(s.min_bin, f.min_neighbour_bin) << i;
+    ASSERT_EQ(s.min_bin, min_neighbour_bin(particles, i, cells, gas.box)) << i;
+    approaching += s.max_signal_velocity > 2.0 * gas.c[i];
+  }
+  EXPECT_GT(approaching, 400u);  // random velocities: most have an approaching neighbour
 }
 
 // The drivers over a list of targets (the active particles of a cell) give what the drivers

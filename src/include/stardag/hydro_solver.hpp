@@ -68,7 +68,7 @@ class HydroSolver {
   // this step (a step renewed, or a wake-up in the last), which the limiters nearby read.
   void note_bins(int cell, const ParticleStore& gas);
   // Computes, for the cell's gas, the bin the limiter imposes (see wake_bin).
-  std::uint64_t limiter_cell(int cell, const ParticleStore& gas);
+  std::uint64_t limiter_cell(int cell, const ParticleStore& gas, const Timeline& timeline);
   // The bin the limiter imposes on gas particle i this step, or -1 for none.
   int wake_bin(std::size_t i) const { return wake_bins_[i]; }
   // After kick1 applied the wake-ups of a cell: whether any particle was woken.
@@ -165,6 +165,7 @@ class HydroSolver {
   double courant_;
   bool balsara_switch_;     // hydro.balsara; off: the viscosity acts at full strength everywhere
   int max_bin_difference_;  // hydro.max_bin_difference: the limiter's largest neighbour bin gap
+  bool signal_wake_ups_;    // hydro.signal_wake_up: wake sleeping gas on the Courant condition too
   physics::hydro::SmoothingLengthParams smoothing_;
   physics::hydro::ForceParams force_params_;
   std::array<double, 3> box_;
