@@ -66,6 +66,8 @@ constexpr FieldInfo kFieldTable[] = {
      kNone, "|curl v|"},
     {Field::max_signal_velocity, "MaxSignalVelocity", ValueType::real, 1, kGas, OutputRule::never,
      false, kVelocity, "largest pair signal velocity"},
+    {Field::predicted_divergence, "PredictionDivergence", ValueType::real, 1, kGas,
+     OutputRule::never, false, kNone, "div v by which sleeping gas is predicted"},
 };
 static_assert(std::size(kFieldTable) == kNumFields, "one registry line per Field");
 

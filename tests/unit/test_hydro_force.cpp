@@ -189,6 +189,34 @@ TEST(HydroForce, CandidateCellsGiveTheSameForces) {
   }
 }
 
+// The force loop's div v (by which the drift predicts the sleeping gas's rho and h) uses the
+// final densities as volumes: where all rho_j equal rho_i (a lattice interior) it is the
+// density loop's estimate, within the lattice-sum error of the exact 3a for v = a x.
+TEST(HydroForce, DivergenceWithFinalVolumes) {
+  Gas gas = testing::uniform_gas(14, 0.0);
+  gas.box = {0.0, 0.0, 0.0};
+  const double a = -0.7;
+  for (std::size_t i = 0; i < gas.size(); ++i)
+    for (int k = 0; k < 3; ++k) gas.vel[3 * i + k] = a * (gas.pos[3 * i + k] - 0.5);
+  gas.solve(48.0, 1e-8);
+  gas.entropy.assign(gas.size(), 1.0);
+  gas.prepare(kGamma);
+  const IndexRange everything = gas.all();
+  int inner = 0;
+  for (std::size_t i = 0; i < gas.size(); ++i) {
+    bool interior = true;
+    for (int k = 0; k < 3; ++k)
+      interior = interior && std::abs(gas.pos[3 * i + k] - 0.5) + 2.0 * gas.h[i] < 0.5;
+    if (!interior) continue;
+    ++inner;
+    const HydroForce f = hydro_force(
+        gas.force_view(), i, std::span<const IndexRange>(&everything, 1), gas.box, {0.8, kGamma});
+    EXPECT_NEAR(f.divergence, gas.div[i], 1e-12) << i;
+    EXPECT_NEAR(f.divergence, 3.0 * a, 0.012 * 3.0 * std::abs(a)) << i;
+  }
+  EXPECT_GT(inner, 0);
+}
+
 // The limiter's signal wake-up (limiter.hpp) sees the neighbours a force loop sees: the same
 // largest signal velocity and smallest bin, from the same predicted velocities and sound speeds.
 TEST(HydroLimiter, NeighbourSignalIsWhatTheForceLoopFinds) {

@@ -40,7 +40,7 @@ STARDAG_HYDRO_INLINE HydroForce force_impl(const ForceParticles& p, std::size_t 
   const double alpha = params.alpha;
   const detail::Separation<kPeriodic> sep(x, target, image);
 
-  double ax = 0.0, ay = 0.0, az = 0.0, entropy_sum = 0.0, count = 0.0;
+  double ax = 0.0, ay = 0.0, az = 0.0, entropy_sum = 0.0, count = 0.0, div_sum = 0.0;
   double v_sig_max = 2.0 * c_i;
   int min_bin = kNoNeighbourBin;
   detail::for_each_batch(
@@ -77,7 +77,7 @@ STARDAG_HYDRO_INLINE HydroForce force_impl(const ForceParticles& p, std::size_t 
           if constexpr (kBins) min_bin = std::min(min_bin, static_cast<int>(bins[j]));
         }
         // The pair terms, branch-free so that the loop vectorises.
-        double fx[kN], fy[kN], fz[kN], heat[kN], vsig[kN];
+        double fx[kN], fy[kN], fz[kN], heat[kN], vsig[kN], div[kN];
         for (std::size_t t = 0; t < n; ++t) {
           const double r = std::sqrt(r2[t]);
           const double rinv = 1.0 / r;
@@ -95,12 +95,14 @@ STARDAG_HYDRO_INLINE HydroForce force_impl(const ForceParticles& p, std::size_t 
           fz[t] = s * dz[t];
           // v_ij . grad_i Wbar_ij = dWbar/dr * w_ij.
           heat[t] = mj[t] * visc * dw_mean * w;
+          div[t] = mj[t] / rhoj[t] * w * dwi;
         }
         for (std::size_t t = 0; t < n; ++t) {
           ax -= fx[t];
           ay -= fy[t];
           az -= fz[t];
           entropy_sum += heat[t];
+          div_sum += div[t];
           v_sig_max = std::max(v_sig_max, vsig[t]);
         }
         count += static_cast<double>(n);
@@ -111,6 +113,7 @@ STARDAG_HYDRO_INLINE HydroForce force_impl(const ForceParticles& p, std::size_t 
   f.max_signal_velocity = v_sig_max;
   f.min_neighbour_bin = min_bin;
   f.neighbours = count;
+  f.divergence = -div_sum;
   return f;
 }
 

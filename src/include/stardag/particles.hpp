@@ -43,14 +43,15 @@ enum class Field : int {
   time_bin,    // internal: power-of-two time bin of the particle's step
   step_begin,  // internal: integer time at which the particle's current step began
   // internal SPH state of the gas, kept with the particles so that sorting carries it
-  entropy,              // A = P / rho^gamma, at the middle of the step (kicked like v)
-  entropy_rate,         // dA/dt from the last force computation
-  hydro_acceleration,   // SPH part of dv/dt (gravity's is in acceleration)
-  grad_h_factor,        // f of Springel & Hernquist (2002)
-  velocity_divergence,  // div v from the last density computation
-  velocity_curl,        // |curl v| from the last density computation
-  max_signal_velocity,  // largest pair signal velocity of the last force computation
-  count_                // number of fields, keep last
+  entropy,               // A = P / rho^gamma, at the middle of the step (kicked like v)
+  entropy_rate,          // dA/dt from the last force computation
+  hydro_acceleration,    // SPH part of dv/dt (gravity's is in acceleration)
+  grad_h_factor,         // f of Springel & Hernquist (2002)
+  velocity_divergence,   // div v from the last density computation
+  velocity_curl,         // |curl v| from the last density computation
+  max_signal_velocity,   // largest pair signal velocity of the last force computation
+  predicted_divergence,  // div v of the last force loop, by which the drift predicts rho and h
+  count_                 // number of fields, keep last
 };
 inline constexpr int kNumFields = static_cast<int>(Field::count_);
 

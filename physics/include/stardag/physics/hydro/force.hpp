@@ -49,6 +49,7 @@ struct HydroForce {
   int min_neighbour_bin = kNoNeighbourBin;  // smallest bin among neighbours (kNoNeighbourBin
                                             // if none or no time_bins given)
   double neighbours = 0.0;                  // pairs counted (r_ij < max(h_i, h_j), j != i)
+  double divergence = 0.0;  // -sum_j (m_j / rho_j) v_ij . grad_i W(h_i): div v at final rho
 };
 
 // The force on particle i (its densities, pressure terms... must be final) from the
