@@ -167,16 +167,24 @@ TEST(HydroForce, EnergyIsConservedPairByPair) {
 
 // Cells with boxes and h_max give bitwise the forces of plain ranges: the scatter half
 // (neighbours reached only by their own h) survives the pruning.
-TEST(HydroForce, CandidateCellsGiveTheSameForces) {
-  Gas gas = testing::random_cloud(1500, 21);
+// A random cloud of 1500 particles wrapped into the periodic box 2 x 1 x 1, sorted into
+// 5^3 candidate cells, with its densities and force inputs made.
+std::vector<CandidateCell> periodic_cloud(Gas& gas, std::uint64_t seed) {
+  gas = testing::random_cloud(1500, seed);
   gas.box = {2.0, 1.0, 1.0};
   for (std::size_t i = 0; i < gas.size(); ++i)
     for (int k = 0; k < 3; ++k) gas.pos[3 * i + k] = wrap(gas.pos[3 * i + k], gas.box[k]);
   std::vector<CandidateCell> cells = testing::sort_into_cells(gas, 5);
   gas.solve(40.0, 1e-6);
   gas.prepare(kGamma);
-  ASSERT_LT(*std::max_element(gas.h.begin(), gas.h.end()), 0.5);
   testing::update_h_max(cells, gas);
+  return cells;
+}
+
+TEST(HydroForce, CandidateCellsGiveTheSameForces) {
+  Gas gas;
+  const std::vector<CandidateCell> cells = periodic_cloud(gas, 21);
+  ASSERT_LT(*std::max_element(gas.h.begin(), gas.h.end()), 0.5);
   std::vector<IndexRange> ranges;
   for (const CandidateCell& cell : cells) ranges.push_back(cell.range);
   for (std::size_t i = 0; i < gas.size(); i += 3) {
@@ -220,14 +228,8 @@ TEST(HydroForce, DivergenceWithFinalVolumes) {
 // The limiter's signal wake-up (limiter.hpp) sees the neighbours a force loop sees: the same
 // largest signal velocity and smallest bin, from the same predicted velocities and sound speeds.
 TEST(HydroLimiter, NeighbourSignalIsWhatTheForceLoopFinds) {
-  Gas gas = testing::random_cloud(1500, 33);
-  gas.box = {2.0, 1.0, 1.0};
-  for (std::size_t i = 0; i < gas.size(); ++i)
-    for (int k = 0; k < 3; ++k) gas.pos[3 * i + k] = wrap(gas.pos[3 * i + k], gas.box[k]);
-  std::vector<CandidateCell> cells = testing::sort_into_cells(gas, 5);
-  gas.solve(40.0, 1e-6);
-  gas.prepare(kGamma);
-  testing::update_h_max(cells, gas);
+  Gas gas;
+  const std::vector<CandidateCell> cells = periodic_cloud(gas, 33);
   std::vector<TimeBin> bins(gas.size());
   std::vector<std::int64_t> wide_bins(gas.size());
   for (std::size_t i = 0; i < gas.size(); ++i) {
