@@ -57,6 +57,18 @@ def conserved(ref, got, name):
           f"{name}: total mass differs")
 
 
+def against_one_rank(cfg, cwd, fields):
+    """Runs cfg on 1 rank, then yields (ranks, 1-rank fields, fields) for runs on 2 and 3
+    ranks, each already checked to conserve the particles."""
+    one, _ = run_on(1, cfg, cwd, "np1")
+    ref = load(one / "snapshot_0001.hdf5", "PartType0", fields)
+    for ranks in (2, 3):
+        many, _ = run_on(ranks, cfg, cwd, f"np{ranks}")
+        got = load(many / "snapshot_0001.hdf5", "PartType0", fields)
+        conserved(ref, got, f"np{ranks}")
+        yield ranks, ref, got
+
+
 def case_sedov(cwd):
     cfg = write(Path(cwd, "sedov.yaml"), UNITS + """ics: {generator: sedov, n: 16, energy: 1,
   injection_particles: 33, pressure: 1.0e-6}
@@ -144,12 +156,7 @@ output: {times: [0.3], accelerations: true}
 tasks: {cell_max_particles: 100}
 """)
     fields = ("Coordinates", "Density", "Masses", "Acceleration")
-    one, _ = run_on(1, cfg, cwd, "np1")
-    ref = load(one / "snapshot_0001.hdf5", "PartType0", fields)
-    for ranks in (2, 3):
-        many, _ = run_on(ranks, cfg, cwd, f"np{ranks}")
-        got = load(many / "snapshot_0001.hdf5", "PartType0", fields)
-        conserved(ref, got, f"np{ranks}")
+    for ranks, ref, got in against_one_rank(cfg, cwd, fields):
         dx = np.median(np.linalg.norm(got["Coordinates"] - ref["Coordinates"], axis=1))
         drho = np.median(np.abs(got["Density"] / ref["Density"] - 1))
         print(f"np{ranks}: median |dx| {dx:.2e}, median |drho/rho| {drho:.2e}")
@@ -173,12 +180,7 @@ output: {times: [0.01]}
 tasks: {cell_max_particles: 64}
 """)
     fields = ("Coordinates", "Density", "Masses", "InternalEnergy")
-    one, _ = run_on(1, cfg, cwd, "np1")
-    ref = load(one / "snapshot_0001.hdf5", "PartType0", fields)
-    for ranks in (2, 3):
-        many, _ = run_on(ranks, cfg, cwd, f"np{ranks}")
-        got = load(many / "snapshot_0001.hdf5", "PartType0", fields)
-        conserved(ref, got, f"np{ranks}")
+    for ranks, ref, got in against_one_rank(cfg, cwd, fields):
         drho = np.max(np.abs(got["Density"] / ref["Density"] - 1))
         check(drho < 1e-10, f"np{ranks} from the IC file: densities differ by {drho:.2e}")
     print("ok: an HDF5 IC file read in parallel on 2 and 3 ranks gives the 1-rank run")
