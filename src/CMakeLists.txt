@@ -25,6 +25,7 @@ add_library(stardag_engine
   particle_exchange.cpp
   cli.cpp
   ics/generators.cpp
+  ics/glass.cpp
   ics/uniform.cpp
   ics/sod.cpp
   ics/sedov.cpp

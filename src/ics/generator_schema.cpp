@@ -23,6 +23,15 @@ KeySpec seed_key() {
           .doc = "seed of the random stream (mt19937_64); equal seeds give bitwise equal ICs",
           .min = 0.0};
 }
+KeySpec arrangement_key() {
+  return {.path = "arrangement",
+          .type = KeyType::choice,
+          .default_value = "lattice",
+          .doc =
+              "particle arrangement: a cubic lattice, or a glass relaxed at hydro.neighbours "
+              "(random start from ics.seed; uniform without the lattice's planes and axes)",
+          .choices = {"lattice", "glass"}};
+}
 KeySpec positive(std::string_view path, std::string_view default_value, std::string_view doc) {
   return {.path = path,
           .type = KeyType::real,
@@ -60,6 +69,7 @@ const std::vector<GeneratorSpec>& schema() {
                 .min = 0.0,
                 .max = 1.0},
                seed_key(),
+               arrangement_key(),
                {.path = "species",
                 .type = KeyType::choice,
                 .default_value = "gas",
@@ -99,6 +109,8 @@ const std::vector<GeneratorSpec>& schema() {
                positive("pressure_left", "1", "pressure of the dense half"),
                positive("pressure_right", "0.1", "pressure of the sparse half"),
                gamma_key(),
+               arrangement_key(),
+               seed_key(),
            }},
       {.name = "sedov",
        .doc = "Sedov-Taylor blast: lattice at positions i/n of the periodic unit box, the "
@@ -109,7 +121,8 @@ const std::vector<GeneratorSpec>& schema() {
                {.path = "n",
                 .type = KeyType::integer,
                 .default_value = "32",
-                .doc = "lattice points per side (even, so that the centre 0.5 is one)",
+                .doc = "particles per side (on the lattice even, so that the centre 0.5 is a "
+                       "lattice point)",
                 .min = 4.0,
                 .max = 4096.0},
                positive("density", "1", "background density"),
@@ -117,8 +130,9 @@ const std::vector<GeneratorSpec>& schema() {
                {.path = "injection_particles",
                 .type = KeyType::integer,
                 .default_value = "33",
-                .doc = "particles that receive E: whole shells around the centre (1, 7, 19, 27, "
-                       "33 = distances 0, 1, sqrt 2, sqrt 3, 2 spacings; 57, 81, ...)",
+                .doc = "particles that receive E: on the lattice whole shells around the centre "
+                       "(1, 7, 19, 27, 33 = distances 0, 1, sqrt 2, sqrt 3, 2 spacings; 57, 81, "
+                       "...), on a glass the particles nearest the centre",
                 .min = 1.0},
                {.path = "pressure",
                 .type = KeyType::real,
@@ -126,6 +140,8 @@ const std::vector<GeneratorSpec>& schema() {
                 .doc = "background pressure (cold but not zero)",
                 .min = 0.0},
                gamma_key(),
+               arrangement_key(),
+               seed_key(),
            }},
       {.name = "evrard",
        .doc = "Evrard (1988) collapse of a cold gas sphere, rho = M / (2 pi R^2 r), from a "

@@ -9,6 +9,7 @@
 
 #include <cmath>
 
+#include "glass.hpp"
 #include "lattice.hpp"
 #include "stardag/ics.hpp"
 
@@ -41,8 +42,18 @@ Snapshot sod(const Config& config) {
   const double interface = static_cast<double>(2 * nx) * d;
   snapshot.header.box_size = {2.0 * interface, width, width};
   ParticleStore& gas = detail::make_store(snapshot, Species::gas, n_left + n_right);
-  detail::fill_lattice(gas, 0, left, d, {0.0, 0.0, 0.0});
-  detail::fill_lattice(gas, n_left, right, 2.0 * d, {interface, 0.0, 0.0});
+  if (config.string("ics.arrangement") == "glass") {
+    // Each half its own periodic glass (seeds seed and seed + 1), side by side as SWIFT's
+    // glass tubes; the interfaces need no gap, as the glasses have no planes to space.
+    detail::GlassSettings settings = detail::glass_settings(config);
+    const auto& box = snapshot.header.box_size;
+    detail::fill_glass(gas, 0, left, d, {0.0, 0.0, 0.0}, box, settings);
+    ++settings.seed;
+    detail::fill_glass(gas, n_left, right, 2.0 * d, {interface, 0.0, 0.0}, box, settings);
+  } else {
+    detail::fill_lattice(gas, 0, left, d, {0.0, 0.0, 0.0});
+    detail::fill_lattice(gas, n_left, right, 2.0 * d, {interface, 0.0, 0.0});
+  }
 
   const double mass = rho_left * d * d * d;
   const double u_left = config.real("ics.pressure_left") / ((gamma - 1.0) * rho_left);

@@ -4,6 +4,7 @@
 
 #include <cmath>
 
+#include "glass.hpp"
 #include "lattice.hpp"
 #include "stardag/ics.hpp"
 
@@ -33,7 +34,14 @@ Snapshot uniform(const Config& config) {
   Snapshot snapshot;
   snapshot.header.box_size = box;
   ParticleStore& store = detail::make_store(snapshot, species, counts[0] * counts[1] * counts[2]);
-  detail::fill_lattice(store, 0, counts, spacing, {0.0, 0.0, 0.0});
+  const bool glass = config.string("ics.arrangement") == "glass";
+  if (glass && jitter > 0.0)
+    config.fail_value("ics.jitter", "displaces lattice points; a glass has none (leave it 0)");
+  if (glass)
+    detail::fill_glass(store, 0, counts, spacing, {0.0, 0.0, 0.0}, box,
+                       detail::glass_settings(config));
+  else
+    detail::fill_lattice(store, 0, counts, spacing, {0.0, 0.0, 0.0});
 
   if (jitter > 0.0) {
     detail::Random random(static_cast<std::uint64_t>(config.integer("ics.seed")));

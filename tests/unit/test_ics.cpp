@@ -2,6 +2,7 @@
 // problem (lattice spacing, profiles, equilibrium), reproducibility of the random ones, and
 // the errors for parameter values that cannot work.
 #include <gtest/gtest.h>
+#include <tbb/global_control.h>
 
 #include <algorithm>
 #include <cmath>
@@ -192,6 +193,97 @@ TEST(IcUniform, JitterStaysInItsCellAndIsReproducible) {
   EXPECT_NEAR(sum(gas(a).real(Field::masses)), 1.0, 1e-14);
 }
 
+// Kernel sums rho_i = sum_j m W(r_ij, h) at the fixed h that holds 48 neighbours at the mean
+// density, by direct summation over minimum images of the periodic unit box.
+std::vector<double> kernel_sums_48(const ParticleStore& g, double spacing) {
+  const double h = std::cbrt(3.0 * 48.0 / (4.0 * std::numbers::pi)) * spacing;
+  const double norm = 8.0 / (std::numbers::pi * h * h * h);
+  const double m = g.real(Field::masses)[0];
+  std::vector<double> rho(g.size(), 0.0);
+  for (std::size_t i = 0; i < g.size(); ++i)
+    for (std::size_t j = 0; j < g.size(); ++j) {
+      double r2 = 0.0;
+      for (int k = 0; k < 3; ++k) {
+        double dx = g.vec(Field::coordinates, i, k) - g.vec(Field::coordinates, j, k);
+        dx -= std::round(dx);
+        r2 += dx * dx;
+      }
+      const double q = std::sqrt(r2) / h;
+      const double w = q < 0.5 ? 1 - 6 * q * q + 6 * q * q * q : q < 1 ? 2 * std::pow(1 - q, 3) : 0;
+      rho[i] += m * norm * w;
+    }
+  return rho;
+}
+
+double nearest_separation(const ParticleStore& g) {
+  double nearest2 = 1e300;
+  for (std::size_t i = 0; i < g.size(); ++i)
+    for (std::size_t j = i + 1; j < g.size(); ++j) {
+      double r2 = 0.0;
+      for (int k = 0; k < 3; ++k) {
+        double dx = g.vec(Field::coordinates, i, k) - g.vec(Field::coordinates, j, k);
+        dx -= std::round(dx);
+        r2 += dx * dx;
+      }
+      nearest2 = std::min(nearest2, r2);
+    }
+  return std::sqrt(nearest2);
+}
+
+// A glass is uniform where it counts for SPH: the 48-neighbour kernel sums of a 16^3 glass
+// scatter by 0.46% rms (1.9% at the extremes), against 13% (and -29% / +63%) for the
+// stratified random start it relaxes from; and no two particles come close (0.46 spacings,
+// against 0.11 for the start). A lattice's sums are all equal but 0.4% high (docs/hydro.md).
+TEST(IcGlass, KernelSumsAreUniformAndNoParticlesCrowd) {
+  const double d = 1.0 / 16.0;
+  for (const std::string arrangement : {"arrangement: glass", "jitter: 1"}) {
+    SCOPED_TRACE(arrangement);
+    const Snapshot s = make("uniform", "n: 16, " + arrangement);
+    const ParticleStore& g = gas(s);
+    ASSERT_EQ(g.size(), 4096u);
+    expect_inside_box(s, g);
+    const std::vector<double> rho = kernel_sums_48(g, d);
+    const double mean = sum(rho) / static_cast<double>(rho.size());
+    double var = 0.0;
+    for (double r : rho) var += (r - mean) * (r - mean);
+    const double rms = std::sqrt(var / static_cast<double>(rho.size())) / mean;
+    const auto [lo, hi] = std::minmax_element(rho.begin(), rho.end());
+    const double nearest = nearest_separation(g) / d;
+    if (arrangement == "jitter: 1") {  // the start: shows what the tests below would catch
+      EXPECT_GT(rms, 0.05);
+      EXPECT_LT(nearest, 0.3);
+      continue;
+    }
+    EXPECT_LT(rms, 0.01);
+    EXPECT_GT(*lo, 0.97);
+    EXPECT_LT(*hi, 1.03);
+    EXPECT_GT(nearest, 0.3);
+  }
+}
+
+TEST(IcGlass, SameForAnyThreadCountAndSeedChangesIt) {
+  const auto with_threads = [](int threads, const std::string& seed) {
+    tbb::global_control limit(tbb::global_control::max_allowed_parallelism, threads);
+    return make("uniform", "n: 12, box_size: [1, 0.5, 1], arrangement: glass, seed: " + seed);
+  };
+  const Snapshot one = with_threads(1, "3");
+  const Snapshot two = with_threads(2, "3");
+  const Snapshot other = with_threads(2, "4");
+  ASSERT_EQ(gas(one).size(), 12u * 6u * 12u);
+  expect_inside_box(one, gas(one));
+  EXPECT_TRUE(bitwise_equal(gas(one), gas(two)));
+  EXPECT_FALSE(bitwise_equal(gas(one), gas(other)));
+}
+
+TEST(IcGlass, BadArrangements) {
+  EXPECT_NE(error_of("uniform", "n: 8, arrangement: glass, jitter: 0.5").find("ics.jitter"),
+            std::string::npos);
+  // A side of 4 spacings is narrower than two kernel supports (4.5 spacings at 48 neighbours).
+  EXPECT_NE(error_of("uniform", "n: 8, box_size: [1, 0.5, 1], arrangement: glass")
+                .find("two kernel supports"),
+            std::string::npos);
+}
+
 TEST(IcSod, TwoLatticesWithDensityRatioEight) {
   for (const double length : {2.0, 1.0}) {
     SCOPED_TRACE(length);
@@ -295,6 +387,50 @@ TEST(IcSedov, InjectionMustFillWholeShells) {
   EXPECT_NE(e.find("ics.injection_particles"), std::string::npos) << e;
   EXPECT_NE(e.find("27 or 33"), std::string::npos) << e;
   EXPECT_NE(error_of("sedov", "n: 9").find("ics.n"), std::string::npos);
+}
+
+TEST(IcSod, GlassHalvesKeepTheDensityRatio) {
+  const Snapshot s = make("sod", "n: 32, transverse_layers: 5, arrangement: glass");
+  const ParticleStore& g = gas(s);
+  // Dense half: 32 x 10 x 10 per unit length over 1; sparse half: 16 x 5 x 5.
+  ASSERT_EQ(g.size(), 32u * 10u * 10u + 16u * 5u * 5u);
+  expect_ids_one_to_n(s);
+  expect_equal_masses(g);
+  expect_inside_box(s, g);
+  std::size_t left = 0;
+  for (std::size_t i = 0; i < g.size(); ++i) {
+    const bool dense = g.real(Field::density)[i] == 1.0;
+    const double x = g.vec(Field::coordinates, i, 0);
+    EXPECT_EQ(x < 1.0, dense) << "particle " << i << " at x = " << x;
+    left += dense;
+  }
+  EXPECT_EQ(left, 3200u);
+  EXPECT_FALSE(bitwise_equal(g, gas(make("sod", "n: 32, transverse_layers: 5"))));
+}
+
+TEST(IcSedov, GlassInjectsIntoTheNearestParticles) {
+  const Snapshot s = make("sedov", "n: 9, arrangement: glass, injection_particles: 20");
+  const ParticleStore& g = gas(s);
+  ASSERT_EQ(g.size(), 729u);  // odd n is fine without a lattice point to centre on
+  double injected = 0.0, hot_r2 = 0.0, cold_r2 = 1e300;
+  std::size_t hot = 0;
+  for (std::size_t i = 0; i < g.size(); ++i) {
+    double r2 = 0.0;
+    for (int k = 0; k < 3; ++k) r2 += std::pow(g.vec(Field::coordinates, i, k) - 0.5, 2);
+    if (g.real(Field::internal_energy)[i] > 1.0) {
+      ++hot;
+      injected += g.real(Field::masses)[i] * g.real(Field::internal_energy)[i];
+      hot_r2 = std::max(hot_r2, r2);
+    } else {
+      cold_r2 = std::min(cold_r2, r2);
+    }
+  }
+  EXPECT_EQ(hot, 20u);
+  EXPECT_NEAR(injected, 1.0, 1e-14);
+  EXPECT_LT(hot_r2, cold_r2);  // every hot particle nearer the centre than every cold one
+  EXPECT_NE(error_of("sedov", "n: 8, arrangement: glass, injection_particles: 513")
+                .find("ics.injection_particles"),
+            std::string::npos);
 }
 
 TEST(IcEvrard, DensityFallsAsOneOverR) {

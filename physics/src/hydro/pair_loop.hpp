@@ -11,6 +11,7 @@
 #include <span>
 #include <type_traits>
 
+#include "stardag/physics/hydro/kernel.hpp"
 #include "stardag/physics/hydro/neighbours.hpp"
 
 // The public kernels get an AVX2 clone, chosen at load time where the CPU has it (GCC and
@@ -58,7 +59,9 @@ struct Separation {
         constexpr double kRound = 0x1.8p52;
         d -= ((d * inverse[k] + kRound) - kRound) * side[k];
       }
-      d = std::max(std::abs(d) - cell.half_width[k], 0.0);
+      // max(|d| - w, 0) as a positive part: no compare, so no branch to mispredict when
+      // the boxes around a target are irregular (a glass), and the loop vectorises.
+      d = positive_part(std::abs(d) - cell.half_width[k]);
       d2 += d * d;
     }
     return d2 < reach2;
