@@ -1,10 +1,12 @@
 # Sod (1978) shock tube in 3D: left (x < 1) rho = 1, P = 1; right rho = 0.125, P = 0.1;
-# gamma = 5/3, at rest. Equal-mass particles on two lattices (spacing 1/64 and 2/64) in the
-# periodic box [0,2) x 0.25 x 0.25 (SWIFT's SodShock_3D geometry), so a mirrored tube starts
-# at x = 0 = 2 too; its waves stay out of |x - 1| < 0.5 until t = 0.2, where the result is
-# compared with the exact Riemann solution.
+# gamma = 5/3, at rest. Equal-mass particles in two glasses (mean spacing 1/64 and 2/64) in
+# the periodic box [0,2) x 0.25 x 0.25: SWIFT's SodShock_3D set-up. A mirrored tube starts at
+# x = 0 = 2 too; its waves stay out of |x - 1| < 0.5 until t = 0.2, where the result is
+# compared with the exact Riemann solution. `--set ics.arrangement=lattice` starts from two
+# lattices instead, which 48 neighbours handle badly (docs/hydro.md).
 #   stardag run configs/sod.yaml                  # snapshots in output/sod
 #   stardag run configs/sod.yaml --set ics.n=128 --set ics.transverse_layers=16
+#   /usr/bin/python3 scripts/hydro/sod.py output/sod --png sod.png
 units:
   length_cm: 1
   mass_g: 1
@@ -15,6 +17,7 @@ ics:
   n: 64
   length: 2
   transverse_layers: 8
+  arrangement: glass
   density_left: 1
   pressure_left: 1
   pressure_right: 0.1

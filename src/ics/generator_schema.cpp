@@ -78,8 +78,8 @@ const std::vector<GeneratorSpec>& schema() {
            }},
       {.name = "sod",
        .doc = "Sod (1978) shock tube in 3D: periodic box [0, length) x width x width, a dense "
-              "lattice for x < length / 2 and one of twice the spacing (density / 8, equal "
-              "masses) beyond, so there are interfaces at x = length / 2 and at the periodic "
+              "lattice or glass for x < length / 2 and one of twice the spacing (density / 8, "
+              "equal masses) beyond, so there are interfaces at x = length / 2 and at the periodic "
               "boundary x = 0 = length",
        .parameters =
            {

@@ -149,20 +149,23 @@ GlassSettings glass_settings(const Config& config) {
   return settings;
 }
 
-std::vector<std::array<double, 3>> glass(std::array<std::size_t, 3> counts, double spacing,
-                                         const GlassSettings& settings) {
+namespace {
+
+std::vector<std::array<double, 3>> relaxed(std::array<std::size_t, 3> counts, double spacing,
+                                           const GlassSettings& settings) {
   const double h = settings.support * spacing;
   std::array<double, 3> side{};
   for (int d = 0; d < 3; ++d) {
     side[d] = static_cast<double>(counts[d]) * spacing;
     if (!(side[d] >= 2.0 * h))
-      fail("glass: the box side {} holds {} particles, fewer than two kernel supports ({:.3g} "
-           "spacings): a periodic glass needs a wider box",
-           "xyz"[d], counts[d], 2.0 * settings.support);
+      fail(
+          "glass: the box side {} holds {} particles, fewer than two kernel supports ({:.3g} "
+          "spacings): a periodic glass needs a wider box",
+          "xyz"[d], counts[d], 2.0 * settings.support);
   }
   if (counts[0] * counts[1] * counts[2] > std::numeric_limits<std::uint32_t>::max())
-    fail("glass: {} x {} x {} particles is more than one glass holds (2^32)", counts[0],
-         counts[1], counts[2]);
+    fail("glass: {} x {} x {} particles is more than one glass holds (2^32)", counts[0], counts[1],
+         counts[2]);
   const physics::hydro::MinimumImage image(side);
 
   std::vector<std::array<double, 3>> x;
@@ -223,6 +226,43 @@ std::vector<std::array<double, 3>> glass(std::array<std::size_t, 3> counts, doub
     for (std::size_t p = 0; p < n; ++p)
       for (int d = 0; d < 3; ++d) x[p][d] = wrap_into(x[p][d] + scale * velocity[p][d], side[d]);
   }
+  return x;
+}
+
+// The tile along an axis of `count` particles: its largest divisor up to `largest`, unless
+// that is too thin for a periodic glass, then the whole axis.
+std::size_t tile_count(std::size_t count, std::size_t largest, std::size_t thinnest) {
+  for (std::size_t t = std::min(count, largest); t >= thinnest && t > 0; --t)
+    if (count % t == 0) return t;
+  return count;
+}
+
+}  // namespace
+
+std::vector<std::array<double, 3>> glass(std::array<std::size_t, 3> counts, double spacing,
+                                         const GlassSettings& settings) {
+  const auto thinnest = static_cast<std::size_t>(std::ceil(2.0 * settings.support));
+  std::array<std::size_t, 3> tile{}, repeats{};
+  for (int d = 0; d < 3; ++d) {
+    tile[d] = tile_count(counts[d], settings.largest_tile, thinnest);
+    repeats[d] = counts[d] / tile[d];
+  }
+  const std::vector<std::array<double, 3>> one = relaxed(tile, spacing, settings);
+  std::vector<std::array<double, 3>> x;
+  x.reserve(one.size() * repeats[0] * repeats[1] * repeats[2]);
+  for (std::size_t a = 0; a < repeats[0]; ++a)
+    for (std::size_t b = 0; b < repeats[1]; ++b)
+      for (std::size_t c = 0; c < repeats[2]; ++c) {
+        const std::size_t copy[3] = {a, b, c};
+        for (const auto& p : one) {
+          std::array<double, 3> q{};
+          for (int d = 0; d < 3; ++d) {
+            const double side = static_cast<double>(counts[d]) * spacing;
+            q[d] = wrap_into(p[d] + static_cast<double>(copy[d] * tile[d]) * spacing, side);
+          }
+          x.push_back(q);
+        }
+      }
   return x;
 }
 

@@ -20,6 +20,10 @@ struct GlassSettings {
   // default of hydro.neighbours and of Gadget-2.
   double support = 2.2545;
   std::size_t iterations = 200;
+  // Larger glasses are tiles of at most this many particles per axis repeated, as SWIFT tiles
+  // its 64^3 glass cube: the relaxation costs per particle, and SPH cannot tell a repeat 32
+  // spacings away.
+  std::size_t largest_tile = 32;
   std::uint64_t seed = 1;
 };
 
@@ -29,8 +33,10 @@ GlassSettings glass_settings(const Config& config);
 // A periodic glass of counts[0] x counts[1] x counts[2] particles in the box
 // [0, counts * spacing) per axis: one particle at random in each lattice cell (stratified, so
 // the start has no large-scale fluctuation), then relaxed by the kernel's repulsion with
-// damping (glass.cpp). Positions lie in [0, side) per axis. Deterministic for any thread count.
-// Every side must hold at least two kernel supports (about 5 spacings).
+// damping (glass.cpp); along an axis whose count has a divisor between two kernel supports
+// and largest_tile, a tile of that many is relaxed and repeated. Positions lie in [0, side)
+// per axis. Deterministic for any thread count. Every side must hold at least two kernel
+// supports (about 5 spacings).
 std::vector<std::array<double, 3>> glass(std::array<std::size_t, 3> counts, double spacing,
                                          const GlassSettings& settings = {});
 

@@ -59,34 +59,38 @@ def verdict(failures):
     check(not failures, f"{len(failures)} assertion(s) failed")
 
 
+def sod_plateau_failures(label, figures, plateaus, limit=0.03):
+    """The plateau errors (density and pressure) beyond limit, as messages."""
+    failures = []
+    for plateau in plateaus:
+        for key in ("density", "pressure"):
+            err = figures[plateau][f"{key}_error"]
+            if not abs(err) < limit:
+                failures.append(f"{label}: {plateau} {key} {figures[plateau][key]:.5f} vs exact "
+                                f"{figures[plateau][key + '_exact']:.5f}: error {err:+.2%} "
+                                f"(limit {limit:.0%})")
+    return failures
+
+
 def case_sod(cwd):
-    # A lattice tube with 100 neighbours. With 48, the rarefaction stretches the dense lattice
-    # 2:1 along x, leaving one particle plane within h on either side: the kernel sum then
-    # transmits only ~0.7 of the pressure across planes, and the contact holds a standing
-    # pressure jump (left star P +30%, post-shock P -8%, at any resolution; 1e-1 spacing
-    # noise in the ICs removes it). 100 neighbours keep 2-3 planes within h, as a glass or
-    # any disordered start does. Transverse layers keep the width 2 layers / n above two
-    # kernel radii of the sparse side (about 12 / n for 100 neighbours): 16/32 and 16/64.
+    # SWIFT's set-up: glass halves, 48 neighbours. Transverse layers keep the width at 0.25
+    # (above two kernel radii of the sparse side, about 10 / n).
     runs = {}
-    for n, layers in ((32, 8), (64, 8)):
+    for n, layers in ((48, 6), (96, 12)):
         out = simulate(cwd, "sod", f"n{n}", f"ics.n={n}", f"ics.transverse_layers={layers}",
-                       "hydro.neighbours=100", "output.times=[0.2]")
+                       "ics.arrangement=glass", "output.times=[0.2]")
         runs[n] = sod.analyse(out)
-        report(f"sod n={n}", runs[n])
+        report(f"sod glass n={n}", runs[n])
     failures = []
     for n, f in runs.items():
         if abs(f["time"] - 0.2) > 1e-12:
             failures.append(f"n={n}: last snapshot at t = {f['time']}, not 0.2")
-    hi = runs[64]
-    # Plateaus: far from the discontinuities (the middle 60% between contact and shock) SPH
-    # should give the Riemann state up to its O(h) smoothing, a few per cent at n = 64 (the
-    # post-shock plateau spans 0.2 = 13 dense spacings there).
-    for key in ("density", "pressure"):
-        err = hi["post_shock"][f"{key}_error"]
-        if not abs(err) < 0.03:
-            failures.append(f"n=64: post-shock {key} {hi['post_shock'][key]:.5f} vs exact "
-                            f"{hi['post_shock'][key + '_exact']:.5f}: error {err:+.2%} "
-                            f"(limit 3%)")
+    hi = runs[96]
+    # Plateaus: far from the discontinuities (the middle 60% between rarefaction tail and
+    # contact, and between contact and shock) SPH should give the Riemann state up to its
+    # O(h) smoothing and the glass's noise, a few per cent at n = 96 (measured: post-shock
+    # -1.7% / -1.4%, left star -0.6% / -0.5%; at 128, -1.1% / -0.8% and -0.5% / -0.4%).
+    failures += sod_plateau_failures("n=96", hi, ("post_shock", "left_star"))
     # The shock is smeared over about a kernel: its mid-height must lie within one smoothing
     # length (measured there) of the exact position.
     for n, f in runs.items():
@@ -95,14 +99,36 @@ def case_sod(cwd):
                             f"{f['shock_position_exact']:.4f}: offset {f['shock_offset']:+.4f}"
                             f" exceeds h = {f['shock_smoothing_length']:.4f}")
     # Convergence: the discontinuities are smeared over h ~ 1/n, so L1 must fall with n.
-    if not runs[64]["l1_density"] < runs[32]["l1_density"]:
-        failures.append(f"L1(rho) does not fall with resolution: n=32 "
-                        f"{runs[32]['l1_density']:.5f}, n=64 {runs[64]['l1_density']:.5f}")
+    if not runs[96]["l1_density"] < runs[48]["l1_density"]:
+        failures.append(f"L1(rho) does not fall with resolution: n=48 "
+                        f"{runs[48]['l1_density']:.5f}, n=96 {runs[96]['l1_density']:.5f}")
     verdict(failures)
-    print(f"ok: Sod: n=64 post-shock rho {hi['post_shock']['density_error']:+.2%}, P "
-          f"{hi['post_shock']['pressure_error']:+.2%}; shock offsets "
-          f"{runs[32]['shock_offset']:+.4f}, {hi['shock_offset']:+.4f}; L1 "
-          f"{runs[32]['l1_density']:.4f} -> {hi['l1_density']:.4f}")
+    print(f"ok: Sod glass: n=96 post-shock rho {hi['post_shock']['density_error']:+.2%}, P "
+          f"{hi['post_shock']['pressure_error']:+.2%}, left star rho "
+          f"{hi['left_star']['density_error']:+.2%}; shock offsets "
+          f"{runs[48]['shock_offset']:+.4f}, {hi['shock_offset']:+.4f}; L1 "
+          f"{runs[48]['l1_density']:.4f} -> {hi['l1_density']:.4f}")
+
+
+def case_sod_lattice(cwd):
+    # A lattice tube with 100 neighbours. With 48, the rarefaction stretches the dense lattice
+    # 2:1 along x, leaving one particle plane within h on either side: the kernel sum then
+    # transmits only ~0.7 of the pressure across planes, and the contact holds a standing
+    # pressure jump (left star P +30%, post-shock P -8%, at any resolution; a glass, or 1e-1
+    # spacing noise in the ICs, removes it). 100 neighbours keep 2-3 planes within h.
+    # Transverse layers keep the width 2 layers / n above two kernel radii of the sparse side
+    # (about 12 / n for 100 neighbours).
+    out = simulate(cwd, "sod", "n64", "ics.n=64", "ics.transverse_layers=8",
+                   "ics.arrangement=lattice", "hydro.neighbours=100", "output.times=[0.2]")
+    f = sod.analyse(out)
+    report("sod lattice n=64", f)
+    failures = sod_plateau_failures("n=64", f, ("post_shock",))
+    if not abs(f["shock_offset"]) < f["shock_smoothing_length"]:
+        failures.append(f"shock offset {f['shock_offset']:+.4f} exceeds h = "
+                        f"{f['shock_smoothing_length']:.4f}")
+    verdict(failures)
+    print(f"ok: Sod lattice, 100 neighbours: post-shock rho "
+          f"{f['post_shock']['density_error']:+.2%}, P {f['post_shock']['pressure_error']:+.2%}")
 
 
 def case_sedov(cwd):
