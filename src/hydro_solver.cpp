@@ -239,7 +239,7 @@ void HydroSolver::gather(int cell, double radius, bool with_reach,
 
 void HydroSolver::filter(const hydro::CandidateCell& target, double radius, bool with_reach,
                          const std::vector<hydro::CandidateCell>& from,
-                         std::vector<hydro::CandidateCell>& out) const {
+                         hydro::CandidateList& out) const {
   out.clear();
   const hydro::MinimumImage image(box_);
   for (const hydro::CandidateCell& chunk : from)
@@ -326,7 +326,8 @@ std::uint64_t HydroSolver::ghost_cell(int cell, ParticleStore& gas, bool initial
     // Candidates in two stages, as in density: the cell's (`near`, within `gathered`), then
     // those of the pending particle's chunk (within `covered`); the pending come in chunk
     // order, so a chunk's list serves all of its particles.
-    std::vector<hydro::CandidateCell> near, candidates;
+    std::vector<hydro::CandidateCell> near;
+    hydro::CandidateList candidates;
     double gathered = 0.0, covered = 0.0;
     std::size_t chunk = state.chunks.size();  // the chunk `candidates` was made for
     const hydro::DensityParticles particles = density_particles(gas);
@@ -390,7 +391,8 @@ std::uint64_t HydroSolver::limiter_cell(int cell, const ParticleStore& gas,
   const auto bins = gas.integer(Field::time_bin);
   const auto begins = gas.integer(Field::step_begin);
   ensure_changed();
-  std::vector<hydro::CandidateCell> changed, candidates;
+  std::vector<hydro::CandidateCell> changed;
+  hydro::CandidateList candidates;
   std::vector<int> ids;
   gather(cell, state.h_max, true, changed, &ids, true);
   if (changed.empty()) return 0;

@@ -23,9 +23,9 @@ namespace {
 // The loop, instantiated for open and periodic boxes so the inner loop carries no test of
 // the boundary kind. Sums are accumulated in kernel units (w, dw/dq) and scaled by the powers
 // of 1/h once at the end.
-template <bool kPeriodic, typename Range>
+template <bool kPeriodic, typename Candidates>
 STARDAG_HYDRO_INLINE DensitySums sums_impl(const DensityParticles& p, std::size_t i, double h,
-                                           std::span<const Range> candidates,
+                                           const Candidates& candidates,
                                            const MinimumImage& image) {
   const double* x = p.positions.data();
   const double* v = p.velocities.data();
@@ -38,7 +38,7 @@ STARDAG_HYDRO_INLINE DensitySums sums_impl(const DensityParticles& p, std::size_
 
   double rho = 0.0, drho = 0.0, count = 0.0, div = 0.0, cx = 0.0, cy = 0.0, cz = 0.0;
   detail::for_each_batch(
-      sep, candidates, [h2](const Range&) STARDAG_HYDRO_LAMBDA { return h2; },
+      sep, candidates, [h2](double) STARDAG_HYDRO_LAMBDA { return h2; },
       [h2](std::size_t, double r2) STARDAG_HYDRO_LAMBDA { return r2 < h2; },
       [&](const std::size_t* js, const double* r2, std::size_t n) STARDAG_HYDRO_LAMBDA {
         constexpr std::size_t kN = detail::kPairBatch;
@@ -102,11 +102,16 @@ DensitySums density_sums(const DensityParticles& particles, std::size_t i, doubl
 
 STARDAG_HYDRO_CLONES
 DensitySums density_sums(const DensityParticles& particles, std::size_t i, double h,
-                         std::span<const CandidateCell> candidates,
-                         const std::array<double, 3>& box) {
+                         const CandidateList& candidates, const std::array<double, 3>& box) {
   const MinimumImage image(box);
   return image.periodic ? sums_impl<true>(particles, i, h, candidates, image)
                         : sums_impl<false>(particles, i, h, candidates, image);
+}
+
+DensitySums density_sums(const DensityParticles& particles, std::size_t i, double h,
+                         std::span<const CandidateCell> candidates,
+                         const std::array<double, 3>& box) {
+  return density_sums(particles, i, h, CandidateList(candidates), box);
 }
 
 }  // namespace stardag::physics::hydro

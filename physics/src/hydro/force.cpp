@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <type_traits>
 
 #include "pair_loop.hpp"
 #include "stardag/physics/hydro/eos.hpp"
@@ -19,10 +18,10 @@ STARDAG_HYDRO_INLINE double dw_dr(double r, double hinv) {
   return kernel_shape_dw(r * hinv) * scale;
 }
 
-template <bool kPeriodic, bool kBins, typename Range>
+template <bool kPeriodic, bool kBins, typename Candidates>
 STARDAG_HYDRO_INLINE HydroForce force_impl(const ForceParticles& p, std::size_t i,
-                                           std::span<const Range> candidates,
-                                           const MinimumImage& image, const ForceParams& params) {
+                                           const Candidates& candidates, const MinimumImage& image,
+                                           const ForceParams& params) {
   const double* x = p.positions.data();
   const double* v = p.velocities.data();
   const double* m = p.masses.data();
@@ -45,12 +44,9 @@ STARDAG_HYDRO_INLINE HydroForce force_impl(const ForceParticles& p, std::size_t 
   int min_bin = kNoNeighbourBin;
   detail::for_each_batch(
       sep, candidates,
-      [hi](const Range& cell) STARDAG_HYDRO_LAMBDA {
-        if constexpr (std::is_same_v<Range, CandidateCell>) {
-          const double reach = std::max(hi, cell.h_max);
-          return reach * reach;
-        }
-        return 0.0;
+      [hi](double h_max) STARDAG_HYDRO_LAMBDA {
+        const double reach = std::max(hi, h_max);
+        return reach * reach;
       },
       // Gather and scatter neighbours; self (and any particle at the very same place, whose
       // gradient vanishes) is left out.
@@ -117,9 +113,9 @@ STARDAG_HYDRO_INLINE HydroForce force_impl(const ForceParticles& p, std::size_t 
   return f;
 }
 
-template <typename Range>
+template <typename Candidates>
 STARDAG_HYDRO_INLINE HydroForce dispatch(const ForceParticles& particles, std::size_t i,
-                                         std::span<const Range> candidates,
+                                         const Candidates& candidates,
                                          const std::array<double, 3>& box,
                                          const ForceParams& params) {
   const MinimumImage image(box);
@@ -150,11 +146,17 @@ HydroForce hydro_force(const ForceParticles& particles, std::size_t i,
 
 STARDAG_HYDRO_CLONES
 HydroForce hydro_force(const ForceParticles& particles, std::size_t i,
-                       std::span<const CandidateCell> candidates, const std::array<double, 3>& box,
+                       const CandidateList& candidates, const std::array<double, 3>& box,
                        const ForceParams& params) {
   return dispatch(particles, i, candidates, box, params);
 }
 
+HydroForce hydro_force(const ForceParticles& particles, std::size_t i,
+                       std::span<const CandidateCell> candidates, const std::array<double, 3>& box,
+                       const ForceParams& params) {
+  return hydro_force(particles, i, CandidateList(candidates), box, params);
+}
+
 void hydro_forces(const ForceParticles& particles, IndexRange targets,
                   std::span<const IndexRange> candidates, const std::array<double, 3>& box,
                   const ForceParams& params, const ForceResults& out) {
@@ -165,8 +167,9 @@ void hydro_forces(const ForceParticles& particles, IndexRange targets,
 void hydro_forces(const ForceParticles& particles, IndexRange targets,
                   std::span<const CandidateCell> candidates, const std::array<double, 3>& box,
                   const ForceParams& params, const ForceResults& out) {
+  const CandidateList list(candidates);
   for (std::size_t i = targets.begin; i < targets.end; ++i)
-    store(hydro_force(particles, i, candidates, box, params), i, out);
+    store(hydro_force(particles, i, list, box, params), i, out);
 }
 
 void hydro_forces(const ForceParticles& particles, std::span<const std::size_t> targets,
@@ -179,8 +182,8 @@ void hydro_forces(const ForceParticles& particles, std::span<const std::size_t> 
 void hydro_forces(const ForceParticles& particles, std::span<const std::size_t> targets,
                   std::span<const CandidateCell> candidates, const std::array<double, 3>& box,
                   const ForceParams& params, const ForceResults& out) {
-  for (const std::size_t i : targets)
-    store(hydro_force(particles, i, candidates, box, params), i, out);
+  const CandidateList list(candidates);
+  for (const std::size_t i : targets) store(hydro_force(particles, i, list, box, params), i, out);
 }
 
 void prepare_force_inputs(IndexRange range, std::span<const double> entropies,

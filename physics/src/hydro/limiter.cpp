@@ -14,7 +14,7 @@ namespace {
 // max(h_i, h_j), as the force loop has them.
 template <bool kPeriodic, typename Batch>
 STARDAG_HYDRO_INLINE void for_each_neighbour_batch(const LimiterParticles& p, std::size_t i,
-                                                   std::span<const CandidateCell> candidates,
+                                                   const CandidateList& candidates,
                                                    const MinimumImage& image, Batch&& batch) {
   const double* x = p.positions.data();
   const double* h = p.smoothing_lengths.data();
@@ -23,8 +23,8 @@ STARDAG_HYDRO_INLINE void for_each_neighbour_batch(const LimiterParticles& p, st
   const detail::Separation<kPeriodic> sep(x, target, image);
   detail::for_each_batch(
       sep, candidates,
-      [hi](const CandidateCell& cell) STARDAG_HYDRO_LAMBDA {
-        const double reach = std::max(hi, cell.h_max);
+      [hi](double h_max) STARDAG_HYDRO_LAMBDA {
+        const double reach = std::max(hi, h_max);
         return reach * reach;
       },
       [h, hi2](std::size_t j, double r2)
@@ -35,8 +35,7 @@ STARDAG_HYDRO_INLINE void for_each_neighbour_batch(const LimiterParticles& p, st
 
 template <bool kPeriodic>
 STARDAG_HYDRO_INLINE int min_bin_impl(const LimiterParticles& p, std::size_t i,
-                                      std::span<const CandidateCell> candidates,
-                                      const MinimumImage& image) {
+                                      const CandidateList& candidates, const MinimumImage& image) {
   const std::int64_t* bins = p.time_bins.data();
   std::int64_t lowest = kNoNeighbourBin;
   for_each_neighbour_batch<kPeriodic>(
@@ -49,7 +48,7 @@ STARDAG_HYDRO_INLINE int min_bin_impl(const LimiterParticles& p, std::size_t i,
 
 template <bool kPeriodic>
 STARDAG_HYDRO_INLINE NeighbourSignal signal_impl(const LimiterParticles& p, std::size_t i,
-                                                 std::span<const CandidateCell> candidates,
+                                                 const CandidateList& candidates,
                                                  const MinimumImage& image) {
   const double* v = p.velocities.data();
   const double* c = p.sound_speeds.data();
@@ -84,7 +83,7 @@ STARDAG_HYDRO_INLINE NeighbourSignal signal_impl(const LimiterParticles& p, std:
 
 STARDAG_HYDRO_CLONES
 NeighbourSignal neighbour_signal(const LimiterParticles& particles, std::size_t i,
-                                 std::span<const CandidateCell> candidates,
+                                 const CandidateList& candidates,
                                  const std::array<double, 3>& box) {
   const MinimumImage image(box);
   return image.periodic ? signal_impl<true>(particles, i, candidates, image)
@@ -93,10 +92,21 @@ NeighbourSignal neighbour_signal(const LimiterParticles& particles, std::size_t 
 
 STARDAG_HYDRO_CLONES
 int min_neighbour_bin(const LimiterParticles& particles, std::size_t i,
-                      std::span<const CandidateCell> candidates, const std::array<double, 3>& box) {
+                      const CandidateList& candidates, const std::array<double, 3>& box) {
   const MinimumImage image(box);
   return image.periodic ? min_bin_impl<true>(particles, i, candidates, image)
                         : min_bin_impl<false>(particles, i, candidates, image);
+}
+
+NeighbourSignal neighbour_signal(const LimiterParticles& particles, std::size_t i,
+                                 std::span<const CandidateCell> candidates,
+                                 const std::array<double, 3>& box) {
+  return neighbour_signal(particles, i, CandidateList(candidates), box);
+}
+
+int min_neighbour_bin(const LimiterParticles& particles, std::size_t i,
+                      std::span<const CandidateCell> candidates, const std::array<double, 3>& box) {
+  return min_neighbour_bin(particles, i, CandidateList(candidates), box);
 }
 
 }  // namespace stardag::physics::hydro

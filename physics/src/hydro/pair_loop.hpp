@@ -9,7 +9,6 @@
 #include <cstddef>
 #include <cstdint>
 #include <span>
-#include <type_traits>
 
 #include "stardag/physics/hydro/kernel.hpp"
 #include "stardag/physics/hydro/neighbours.hpp"
@@ -50,97 +49,126 @@ struct Separation {
     return d;
   }
 
-  // Whether the box of `cell` comes closer to the target than sqrt(reach2).
-  STARDAG_HYDRO_INLINE bool reaches(const CandidateCell& cell, double reach2) const {
-    double d2 = 0.0;
-    for (int k = 0; k < 3; ++k) {
-      double d = xi[k] - cell.centre[k];
-      if constexpr (kPeriodic) {
-        constexpr double kRound = 0x1.8p52;
-        d -= ((d * inverse[k] + kRound) - kRound) * side[k];
-      }
-      // max(|d| - w, 0) as a positive part: no compare, so no branch to mispredict when
-      // the boxes around a target are irregular (a glass), and the loop vectorises.
-      d = positive_part(std::abs(d) - cell.half_width[k]);
-      d2 += d * d;
-    }
-    return d2 < reach2;
-  }
-
   const double* x;
   double xi[3], side[3], inverse[3];
 };
 
-inline const IndexRange& range_of(const IndexRange& range) { return range; }
-inline const IndexRange& range_of(const CandidateCell& cell) { return cell.range; }
+// Collects the candidates j that pass keep(j, r2) and calls batch(js, r2s, n) with them, in
+// candidate order, n <= kPairBatch at a time, js their indices and r2s their squared
+// distances. Candidates of consecutive ranges share one buffer, so small cells cost little
+// more than large ones; the distance loop over a range vectorises, and the hits are then
+// compacted without branches (a store per candidate, the count advanced by the cut's 0 or 1).
+template <bool kPeriodic, typename Keep, typename Batch>
+class Batcher {
+ public:
+  STARDAG_HYDRO_INLINE Batcher(const Separation<kPeriodic>& sep, Keep& keep, Batch& batch)
+      : sep_(sep), keep_(keep), batch_(batch) {}
 
-// Calls batch(js, r2s, n) with the candidates j that pass keep(j, r2), in candidate order,
-// n <= kPairBatch at a time, js their indices and r2s their squared distances. Candidates
-// of consecutive ranges share one buffer, so small cells cost little more than large ones;
-// the distance loop over a range vectorises, and the hits are then compacted without
-// branches (a store per candidate, the count advanced by the cut's 0 or 1). CandidateCells
-// farther from the target than sqrt(reach2(cell)) are skipped whole.
-template <bool kPeriodic, typename Range, typename Reach, typename Keep, typename Batch>
-STARDAG_HYDRO_INLINE void for_each_batch(const Separation<kPeriodic>& sep,
-                                         std::span<const Range> candidates, Reach&& reach2,
-                                         Keep&& keep, Batch&& batch) {
-  // Candidates are buffered kScan at a time; hits collect until the next scan could overflow
-  // them, so a target with ~50 neighbours usually makes one batch call.
-  constexpr std::size_t kScan = kPairBatch / 2;
-  alignas(64) double r2s[kScan];
-  alignas(64) std::size_t index[kScan];
-  alignas(64) std::size_t flags[kScan];  // as wide as the doubles, so one vector holds 4 of each
-  alignas(64) double hit_r2[kPairBatch];
-  alignas(64) std::size_t hit_j[kPairBatch];
-  std::size_t fill = 0, n = 0;
-  auto compact = [&]() STARDAG_HYDRO_LAMBDA {
-    for (std::size_t c = 0; c < fill; ++c) {
-      hit_j[n] = index[c];
-      hit_r2[n] = r2s[c];
-      n += flags[c];
-    }
-    fill = 0;
-    if (n > kPairBatch - kScan) {
-      batch(hit_j, hit_r2, n);
-      n = 0;
-    }
-  };
-  const auto scan = [&](const IndexRange& range) STARDAG_HYDRO_LAMBDA {
+  STARDAG_HYDRO_INLINE void scan(const IndexRange& range) {
     for (std::size_t first = range.begin; first < range.end;) {
-      const std::size_t count = std::min(kScan - fill, range.end - first);
+      const std::size_t count = std::min(kScan - fill_, range.end - first);
       for (std::size_t c = 0; c < count; ++c) {
         const std::size_t j = first + c;
-        const double dx = sep(j, 0), dy = sep(j, 1), dz = sep(j, 2);
+        const double dx = sep_(j, 0), dy = sep_(j, 1), dz = sep_(j, 2);
         const double r2 = dx * dx + dy * dy + dz * dz;
-        r2s[fill + c] = r2;
-        index[fill + c] = j;
-        flags[fill + c] = keep(j, r2) ? 1 : 0;
+        r2s_[fill_ + c] = r2;
+        index_[fill_ + c] = j;
+        flags_[fill_ + c] = keep_(j, r2) ? 1 : 0;
       }
-      fill += count;
+      fill_ += count;
       first += count;
-      if (fill == kScan) compact();
+      if (fill_ == kScan) compact();
     }
-  };
-  if constexpr (std::is_same_v<Range, CandidateCell>) {
-    // The box tests of a block of candidates first, in a loop of their own without
-    // branches (it pipelines, where a test between particle scans stalls on its branch);
-    // then the particles of the boxes in reach.
-    constexpr std::size_t kBoxes = 64;
-    alignas(64) std::uint8_t in_reach[kBoxes];
-    for (std::size_t block = 0; block < candidates.size(); block += kBoxes) {
-      const std::size_t boxes = std::min(kBoxes, candidates.size() - block);
-      for (std::size_t b = 0; b < boxes; ++b) {
-        const CandidateCell& cell = candidates[block + b];
-        in_reach[b] = sep.reaches(cell, reach2(cell)) ? 1 : 0;
-      }
-      for (std::size_t b = 0; b < boxes; ++b)
-        if (in_reach[b]) scan(candidates[block + b].range);
-    }
-  } else {
-    for (const Range& candidate : candidates) scan(range_of(candidate));
   }
-  compact();
-  if (n > 0) batch(hit_j, hit_r2, n);
+
+  STARDAG_HYDRO_INLINE void finish() {
+    compact();
+    if (n_ > 0) batch_(hit_j_, hit_r2_, n_);
+  }
+
+ private:
+  // Candidates are buffered kScan at a time; hits collect until the next scan could overflow
+  // them, so a target with ~50 neighbours usually makes one batch call.
+  static constexpr std::size_t kScan = kPairBatch / 2;
+
+  STARDAG_HYDRO_INLINE void compact() {
+    for (std::size_t c = 0; c < fill_; ++c) {
+      hit_j_[n_] = index_[c];
+      hit_r2_[n_] = r2s_[c];
+      n_ += flags_[c];
+    }
+    fill_ = 0;
+    if (n_ > kPairBatch - kScan) {
+      batch_(hit_j_, hit_r2_, n_);
+      n_ = 0;
+    }
+  }
+
+  const Separation<kPeriodic>& sep_;
+  Keep& keep_;
+  Batch& batch_;
+  std::size_t fill_ = 0, n_ = 0;
+  alignas(64) double r2s_[kScan];
+  alignas(64) std::size_t index_[kScan];
+  alignas(64) std::size_t flags_[kScan];  // as wide as the doubles: one vector holds 4 of each
+  alignas(64) double hit_r2_[kPairBatch];
+  alignas(64) std::size_t hit_j_[kPairBatch];
+};
+
+// The neighbours of the target of `sep` among plain candidate ranges; see Batcher.
+template <bool kPeriodic, typename Keep, typename Batch>
+STARDAG_HYDRO_INLINE void for_each_batch(const Separation<kPeriodic>& sep,
+                                         std::span<const IndexRange> candidates, Keep&& keep,
+                                         Batch&& batch) {
+  Batcher<kPeriodic, Keep, Batch> batcher(sep, keep, batch);
+  for (const IndexRange& range : candidates) batcher.scan(range);
+  batcher.finish();
+}
+
+// The same, for loops written once for both kinds of candidates: plain ranges have no box to
+// test, so reach2 goes unused.
+template <bool kPeriodic, typename Reach, typename Keep, typename Batch>
+STARDAG_HYDRO_INLINE void for_each_batch(const Separation<kPeriodic>& sep,
+                                         std::span<const IndexRange> candidates, Reach&&,
+                                         Keep&& keep, Batch&& batch) {
+  for_each_batch(sep, candidates, keep, batch);
+}
+
+// The same among candidate cells, skipping those whose box lies farther from the target
+// than sqrt(reach2(h_max)), h_max the cell's largest smoothing length. The box tests of a
+// block of cells run first, in a loop of their own over the list's arrays: branch-free (a
+// positive part, no compare, so irregular boxes such as a glass's mispredict nothing) and
+// vectorised; then the particles of the boxes in reach.
+template <bool kPeriodic, typename Reach, typename Keep, typename Batch>
+STARDAG_HYDRO_INLINE void for_each_batch(const Separation<kPeriodic>& sep,
+                                         const CandidateList& candidates, Reach&& reach2,
+                                         Keep&& keep, Batch&& batch) {
+  Batcher<kPeriodic, Keep, Batch> batcher(sep, keep, batch);
+  constexpr std::size_t kBoxes = 64;
+  alignas(64) std::uint64_t in_reach[kBoxes];
+  const double *cx = candidates.centre(0), *cy = candidates.centre(1), *cz = candidates.centre(2);
+  const double *wx = candidates.half_width(0), *wy = candidates.half_width(1),
+               *wz = candidates.half_width(2), *h_max = candidates.h_max();
+  const auto gap = [&sep](double d, double w, int k) STARDAG_HYDRO_LAMBDA {
+    if constexpr (kPeriodic) {
+      constexpr double kRound = 0x1.8p52;
+      d -= ((d * sep.inverse[k] + kRound) - kRound) * sep.side[k];
+    }
+    return positive_part(std::abs(d) - w);
+  };
+  for (std::size_t block = 0; block < candidates.size(); block += kBoxes) {
+    const std::size_t boxes = std::min(kBoxes, candidates.size() - block);
+    for (std::size_t b = 0; b < boxes; ++b) {
+      const std::size_t c = block + b;
+      const double gx = gap(sep.xi[0] - cx[c], wx[c], 0);
+      const double gy = gap(sep.xi[1] - cy[c], wy[c], 1);
+      const double gz = gap(sep.xi[2] - cz[c], wz[c], 2);
+      in_reach[b] = gx * gx + gy * gy + gz * gz < reach2(h_max[c]) ? 1 : 0;
+    }
+    for (std::size_t b = 0; b < boxes; ++b)
+      if (in_reach[b]) batcher.scan(candidates[block + b].range);
+  }
+  batcher.finish();
 }
 
 }  // namespace stardag::physics::hydro::detail

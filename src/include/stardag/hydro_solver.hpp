@@ -153,7 +153,7 @@ class HydroSolver {
   // Those of `from` within reach of the box of `target` (a chunk of targets).
   void filter(const physics::hydro::CandidateCell& target, double radius, bool with_reach,
               const std::vector<physics::hydro::CandidateCell>& from,
-              std::vector<physics::hydro::CandidateCell>& out) const;
+              physics::hydro::CandidateList& out) const;
   physics::hydro::DensityParticles density_particles(const ParticleStore& gas) const;
   void store_density(ParticleStore& gas, std::size_t i, double h,
                      const physics::hydro::DensitySums& sums) const;
@@ -284,7 +284,8 @@ std::uint64_t HydroSolver::density_cell(int cell, ParticleStore& gas, Active&& a
     }
   if (state.active_gas == 0) return 0;
   ensure_boxes();
-  std::vector<physics::hydro::CandidateCell> near, candidates;
+  std::vector<physics::hydro::CandidateCell> near;
+  physics::hydro::CandidateList candidates;
   gather(cell, radius, false, near);
   const physics::hydro::DensityParticles particles = density_particles(gas);
   for (const physics::hydro::CandidateCell& chunk : state.chunks) {
@@ -326,7 +327,8 @@ std::uint64_t HydroSolver::force_cell(int cell, ParticleStore& gas, Active&& act
   for (std::size_t i = range.begin; i < range.end; ++i)
     if (active(i)) radius = std::max(radius, h[i]);
   ensure_reach();
-  std::vector<physics::hydro::CandidateCell> near, candidates;
+  std::vector<physics::hydro::CandidateCell> near;
+  physics::hydro::CandidateList candidates;
   std::vector<int> chunk_ids;
   gather(cell, radius, true, near, &chunk_ids);
   for (const int chunk : chunk_ids) ensure_force_inputs(chunk, gas);

@@ -53,6 +53,9 @@ struct DensitySums {
 DensitySums density_sums(const DensityParticles& particles, std::size_t i, double h,
                          std::span<const IndexRange> candidates, const std::array<double, 3>& box);
 DensitySums density_sums(const DensityParticles& particles, std::size_t i, double h,
+                         const CandidateList& candidates, const std::array<double, 3>& box);
+// The same, building the list (for tests and occasional callers).
+DensitySums density_sums(const DensityParticles& particles, std::size_t i, double h,
                          std::span<const CandidateCell> candidates,
                          const std::array<double, 3>& box);
 

@@ -59,6 +59,10 @@ HydroForce hydro_force(const ForceParticles& particles, std::size_t i,
                        std::span<const IndexRange> candidates, const std::array<double, 3>& box,
                        const ForceParams& params);
 HydroForce hydro_force(const ForceParticles& particles, std::size_t i,
+                       const CandidateList& candidates, const std::array<double, 3>& box,
+                       const ForceParams& params);
+// The same, building the list (for tests and occasional callers).
+HydroForce hydro_force(const ForceParticles& particles, std::size_t i,
                        std::span<const CandidateCell> candidates, const std::array<double, 3>& box,
                        const ForceParams& params);
 

@@ -31,9 +31,15 @@ struct NeighbourSignal {
 // min over j with 0 < r_ij < max(h_i, h_j) of time_bins[j]; kNoNeighbourBin (timestep.hpp)
 // when there is none. Cells farther from i than max(h_i, cell.h_max) are skipped.
 int min_neighbour_bin(const LimiterParticles& particles, std::size_t i,
-                      std::span<const CandidateCell> candidates, const std::array<double, 3>& box);
+                      const CandidateList& candidates, const std::array<double, 3>& box);
 
 // The same neighbours' smallest bin and largest signal velocity with i (at least 2 c_i).
+NeighbourSignal neighbour_signal(const LimiterParticles& particles, std::size_t i,
+                                 const CandidateList& candidates, const std::array<double, 3>& box);
+
+// Both, building the list (for tests and occasional callers).
+int min_neighbour_bin(const LimiterParticles& particles, std::size_t i,
+                      std::span<const CandidateCell> candidates, const std::array<double, 3>& box);
 NeighbourSignal neighbour_signal(const LimiterParticles& particles, std::size_t i,
                                  std::span<const CandidateCell> candidates,
                                  const std::array<double, 3>& box);

@@ -5,6 +5,8 @@
 // box.
 #include <array>
 #include <cstddef>
+#include <span>
+#include <vector>
 
 namespace stardag::physics::hydro {
 
@@ -18,13 +20,54 @@ struct IndexRange {
 // A candidate range with what lets a loop skip it for a target out of reach: a box holding
 // its particles at their current (drifted) positions, as centre and half widths, and the
 // largest smoothing length among them (for the scatter half of the force loop). Every loop
-// accepts these in place of plain ranges; the cost is one box test per cell and target,
-// against a distance test per particle saved.
+// accepts these (as a CandidateList) in place of plain ranges; the cost is one box test per
+// cell and target, against a distance test per particle saved.
 struct CandidateCell {
   IndexRange range;
   std::array<double, 3> centre{};
   std::array<double, 3> half_width{};
   double h_max = 0.0;
+};
+
+// Candidate cells with their boxes and largest h also as separate arrays, so that a loop
+// tests one target against many boxes in vector instructions (the cells themselves are 72
+// bytes apart). Built once per chunk of targets, read by each of them.
+class CandidateList {
+ public:
+  CandidateList() = default;
+  explicit CandidateList(std::span<const CandidateCell> cells) {
+    for (const CandidateCell& c : cells) push_back(c);
+  }
+  void clear() {
+    cells_.clear();
+    for (int k = 0; k < 3; ++k) {
+      centre_[k].clear();
+      half_width_[k].clear();
+    }
+    h_max_.clear();
+  }
+  void push_back(const CandidateCell& cell) {
+    cells_.push_back(cell);
+    for (int k = 0; k < 3; ++k) {
+      centre_[k].push_back(cell.centre[k]);
+      half_width_[k].push_back(cell.half_width[k]);
+    }
+    h_max_.push_back(cell.h_max);
+  }
+  std::size_t size() const { return cells_.size(); }
+  bool empty() const { return cells_.empty(); }
+  const CandidateCell& operator[](std::size_t b) const { return cells_[b]; }
+  std::span<const CandidateCell> cells() const { return cells_; }
+  auto begin() const { return cells_.begin(); }
+  auto end() const { return cells_.end(); }
+  const double* centre(int k) const { return centre_[k].data(); }
+  const double* half_width(int k) const { return half_width_[k].data(); }
+  const double* h_max() const { return h_max_.data(); }
+
+ private:
+  std::vector<CandidateCell> cells_;
+  std::array<std::vector<double>, 3> centre_, half_width_;
+  std::vector<double> h_max_;
 };
 
 // Minimum image in a box with sides `box` (all positive: periodic; all zero: open, as in
