@@ -249,6 +249,43 @@ TEST(HydroLimiter, NeighbourSignalIsWhatTheForceLoopFinds) {
   EXPECT_GT(approaching, 400u);  // random velocities: most have an approaching neighbour
 }
 
+// The limiter's chunk bounds hold for every particle of the chunk: no neighbour runs on a
+// lower bin than lowest_bin, and no pair's signal velocity exceeds
+// c_i + 3 |v_i - v_ref| + max_signal_part; so a particle they clear needs no signal loop.
+TEST(HydroLimiter, ChunkBoundsHoldForEveryParticleOfTheChunk) {
+  Gas gas;
+  const std::vector<CandidateCell> cells = periodic_cloud(gas, 34);
+  std::vector<std::int64_t> bins(gas.size());
+  for (std::size_t i = 0; i < gas.size(); ++i)
+    bins[i] = 3 + static_cast<std::int64_t>((i * 7919) % 11);
+  const LimiterParticles particles{gas.pos, gas.h, bins, gas.vel, gas.c};
+  const CandidateList list(cells);
+  std::size_t checked = 0, tight = 0;
+  for (const CandidateCell& chunk : cells) {
+    std::array<double, 3> v_ref{};
+    for (std::size_t i = chunk.range.begin; i < chunk.range.end; ++i)
+      for (int k = 0; k < 3; ++k) v_ref[k] += gas.vel[3 * i + k] / double(chunk.range.size());
+    const ChunkBounds b = chunk_neighbour_bounds(particles, list, chunk.centre, chunk.half_width,
+                                                 chunk.h_max, v_ref, true, gas.box);
+    EXPECT_EQ(chunk_neighbour_bounds(particles, list, chunk.centre, chunk.half_width, chunk.h_max,
+                                     v_ref, false, gas.box)
+                  .lowest_bin,
+              b.lowest_bin);
+    for (std::size_t i = chunk.range.begin; i < chunk.range.end; ++i) {
+      const NeighbourSignal s = neighbour_signal(particles, i, list, gas.box);
+      double dv2 = 0.0;
+      for (int k = 0; k < 3; ++k) dv2 += std::pow(gas.vel[3 * i + k] - v_ref[k], 2);
+      const double bound = gas.c[i] + 3.0 * std::sqrt(dv2) + b.max_signal_part;
+      ASSERT_GE(s.min_bin, b.lowest_bin) << i;
+      ASSERT_LE(s.max_signal_velocity, std::max(2.0 * gas.c[i], bound)) << i;
+      tight += s.max_signal_velocity > 0.3 * bound;  // a bound, but not a vacuous one
+      ++checked;
+    }
+  }
+  EXPECT_EQ(checked, gas.size());
+  EXPECT_GT(tight, gas.size() / 2);
+}
+
 // The drivers over a list of targets (the active particles of a cell) give what the drivers
 // over a range give, and write only the listed targets.
 TEST(HydroForce, TargetListsMatchRanges) {

@@ -2,8 +2,10 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "pair_loop.hpp"
+#include "stardag/physics/hydro/kernel.hpp"
 #include "stardag/physics/hydro/timestep.hpp"
 #include "stardag/physics/hydro/viscosity.hpp"
 
@@ -79,7 +81,68 @@ STARDAG_HYDRO_INLINE NeighbourSignal signal_impl(const LimiterParticles& p, std:
   return {static_cast<int>(lowest), v_sig_max};
 }
 
+// Branch-free, so that the irregular in/out pattern of a chunk's surroundings costs no
+// mispredictions; bins are compared as doubles (exact below 2^53) to keep one data type.
+template <bool kPeriodic, bool kSignal>
+STARDAG_HYDRO_INLINE ChunkBounds bounds_impl(const LimiterParticles& p,
+                                             const CandidateList& candidates,
+                                             const std::array<double, 3>& centre,
+                                             const std::array<double, 3>& half_width, double h_max,
+                                             const std::array<double, 3>& v_ref,
+                                             const MinimumImage& image) {
+  const double* x = p.positions.data();
+  const double* h = p.smoothing_lengths.data();
+  const std::int64_t* bins = p.time_bins.data();
+  const double* v = p.velocities.data();
+  const double* c = p.sound_speeds.data();
+  constexpr double kNone = 0x1p62;
+  double lowest = kNone, largest = 0.0;
+  for (const CandidateCell& near : candidates) {
+    for (std::size_t j = near.range.begin; j < near.range.end; ++j) {
+      double gap2 = 0.0;
+      for (int k = 0; k < 3; ++k) {
+        double delta = x[3 * j + k] - centre[k];
+        if constexpr (kPeriodic) delta = image.wrap(delta, k);
+        const double gap = positive_part(std::abs(delta) - half_width[k]);
+        gap2 += gap * gap;
+      }
+      const double reach = std::max(h[j], h_max);
+      const bool in = gap2 < reach * reach;
+      const double bin = static_cast<double>(bins[j]);
+      lowest = std::min(lowest, in ? bin : kNone);
+      if constexpr (kSignal) {
+        // |dv| <= |dv_x| + |dv_y| + |dv_z|: a looser bound without a square root.
+        const double dv = std::abs(v[3 * j] - v_ref[0]) + std::abs(v[3 * j + 1] - v_ref[1]) +
+                          std::abs(v[3 * j + 2] - v_ref[2]);
+        largest = std::max(largest, in ? c[j] + 3.0 * dv : 0.0);
+      }
+    }
+  }
+  const std::int64_t lowest_bin = lowest == kNone ? std::numeric_limits<std::int64_t>::max()
+                                                  : static_cast<std::int64_t>(lowest);
+  return {lowest_bin, largest};
+}
+
 }  // namespace
+
+STARDAG_HYDRO_CLONES
+ChunkBounds chunk_neighbour_bounds(const LimiterParticles& particles,
+                                   const CandidateList& candidates,
+                                   const std::array<double, 3>& centre,
+                                   const std::array<double, 3>& half_width, double h_max,
+                                   const std::array<double, 3>& v_ref, bool with_signal,
+                                   const std::array<double, 3>& box) {
+  const MinimumImage image(box);
+  if (image.periodic)
+    return with_signal ? bounds_impl<true, true>(particles, candidates, centre, half_width, h_max,
+                                                 v_ref, image)
+                       : bounds_impl<true, false>(particles, candidates, centre, half_width, h_max,
+                                                  v_ref, image);
+  return with_signal ? bounds_impl<false, true>(particles, candidates, centre, half_width, h_max,
+                                                v_ref, image)
+                     : bounds_impl<false, false>(particles, candidates, centre, half_width, h_max,
+                                                 v_ref, image);
+}
 
 STARDAG_HYDRO_CLONES
 NeighbourSignal neighbour_signal(const LimiterParticles& particles, std::size_t i,

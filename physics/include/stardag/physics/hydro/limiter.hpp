@@ -37,6 +37,23 @@ int min_neighbour_bin(const LimiterParticles& particles, std::size_t i,
 NeighbourSignal neighbour_signal(const LimiterParticles& particles, std::size_t i,
                                  const CandidateList& candidates, const std::array<double, 3>& box);
 
+// Bounds for a chunk of targets (its particles in the box centre +- half_width, the largest
+// h among them h_max) over the candidates j that can be a neighbour of any of them, i.e.
+// those within max(h_j, h_max) of the box: their smallest time bin (a lower bound of every
+// target's min_neighbour_bin) and the largest c_j + 3 |v_j - v_ref| (so that a target's
+// signal velocity with any neighbour is at most c_i + 3 |v_i - v_ref| + that). Sound speeds
+// and velocities are read only when with_signal.
+struct ChunkBounds {
+  std::int64_t lowest_bin;  // kNoNeighbourBin-like maximum if no candidate is in reach
+  double max_signal_part;   // 0 if none, or without with_signal
+};
+ChunkBounds chunk_neighbour_bounds(const LimiterParticles& particles,
+                                   const CandidateList& candidates,
+                                   const std::array<double, 3>& centre,
+                                   const std::array<double, 3>& half_width, double h_max,
+                                   const std::array<double, 3>& v_ref, bool with_signal,
+                                   const std::array<double, 3>& box);
+
 // Both, building the list (for tests and occasional callers).
 int min_neighbour_bin(const LimiterParticles& particles, std::size_t i,
                       std::span<const CandidateCell> candidates, const std::array<double, 3>& box);
