@@ -332,21 +332,33 @@ std::uint64_t HydroSolver::ghost_cell(int cell, ParticleStore& gas, bool initial
     double gathered = 0.0, covered = 0.0;
     std::size_t chunk = state.chunks.size();  // the chunk `candidates` was made for
     const hydro::DensityParticles particles = density_particles(gas);
-    for (Pending& p : state.pending) {
+    // The lists reach the widest pending h (of the cell, of the chunk) with a small margin:
+    // a Newton step moves h by ~1e-3, and every candidate beyond h costs a distance test.
+    // A particle that outgrows them widens them by more.
+    constexpr double kMargin = 1.02;
+    double widest_in_cell = 0.0, widest_in_chunk = 0.0;
+    for (const Pending& p : state.pending) widest_in_cell = std::max(widest_in_cell, p.state.h);
+    for (std::size_t n = 0; n < state.pending.size(); ++n) {
+      Pending& p = state.pending[n];
       hydro::DensitySums sums;
       bool converged = false;
       const std::size_t own = (p.index - range.begin) / kChunk;
       if (own != chunk) {
         chunk = own;
         covered = 0.0;
+        widest_in_chunk = 0.0;
+        for (std::size_t m = n;
+             m < state.pending.size() && (state.pending[m].index - range.begin) / kChunk == own;
+             ++m)
+          widest_in_chunk = std::max(widest_in_chunk, state.pending[m].state.h);
       }
       while (p.state.iterations < smoothing_.max_iterations) {
         if (!(p.state.h < max_h_)) break;
         if (p.state.h > covered) {
-          // Some margin, so that a particle creeping outwards does not re-gather each time.
-          covered = 1.25 * p.state.h;
+          const bool outgrown = covered > 0.0;
+          covered = (outgrown ? 1.25 : kMargin) * std::max(p.state.h, widest_in_chunk);
           if (covered > gathered) {
-            gathered = covered;
+            gathered = std::max(covered, kMargin * widest_in_cell);
             gather(cell, gathered, false, near);
           }
           filter(state.chunks[chunk], covered, false, near, candidates);
