@@ -1,5 +1,5 @@
 #!/usr/bin/python3
-"""SPH performance benchmark: the Sedov-Taylor blast on n^3 lattices (configs/sedov.yaml).
+"""SPH performance benchmark: the Sedov-Taylor blast on n^3 lattices or glasses (configs/sedov.yaml).
 
 For each size it runs `stardag run` once and reports wall time per step, particle updates
 per second per core, neighbour pairs per second per core, the core time in the density,
@@ -9,6 +9,7 @@ final snapshot with the exact solution (scripts/hydro/sedov.py).
 
     /usr/bin/python3 scripts/bench_sph.py                       # 64^3 and 128^3 to t = 0.05
     /usr/bin/python3 scripts/bench_sph.py --sizes 64 --threads 1 --end 0.01
+    /usr/bin/python3 scripts/bench_sph.py --sizes 64 --glass --check  # SWIFT's glass start
 The largest step is --max-step (default 0.01, so that the cold background sleeps until the
 limiter wakes it ahead of the shock, as in SWIFT's set-up); results go to --out.
 """
@@ -30,6 +31,8 @@ def run_one(args, n):
            "--set", f"time.max_step={args.max_step}",
            "--set", f"output.times=[{args.end}]", "--set", f"output.directory={out}",
            "--set", f"output.task_trace={args.trace_every}"]
+    if args.glass:
+        cmd += ["--set", "ics.arrangement=glass"]
     for extra in args.set:
         cmd += ["--set", extra]
     if args.ranks > 1:
@@ -49,7 +52,8 @@ def run_one(args, n):
     task_seconds = dict(zip(("density", "ghost", "force", "limiter"),
                             (float(tasks.group(k)) for k in range(1, 5))))
     result = {
-        "n": n, "particles": n ** 3, "threads": args.threads, "ranks": args.ranks,
+        "n": n, "particles": n ** 3, "arrangement": "glass" if args.glass else "lattice",
+        "threads": args.threads, "ranks": args.ranks,
         "end": args.end, "steps": steps, "wall_s": wall,
         "wall_per_step_ms": 1e3 * wall / steps,
         "updates": updates, "updates_per_s_per_core": updates / wall / cores,
@@ -80,6 +84,8 @@ def main(argv=None):
     parser.add_argument("--max-step", type=float, default=0.01)
     parser.add_argument("--trace-every", type=int, default=10)
     parser.add_argument("--check", action="store_true", help="compare with the exact solution")
+    parser.add_argument("--glass", action="store_true",
+                        help="start from a glass (ics.arrangement=glass, SWIFT's set-up)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="passed on to stardag run (repeatable)")
     parser.add_argument("--stardag", default=str(ROOT / "build" / "bin" / "stardag"))
