@@ -239,6 +239,16 @@ std::size_t tile_count(std::size_t count, std::size_t largest, std::size_t thinn
 
 }  // namespace
 
+void check_glass_axis(const Config& config, const GlassSettings& settings, std::size_t count,
+                      const std::string& key) {
+  const double needed = 2.0 * settings.support;
+  if (static_cast<double>(count) < needed)
+    config.fail_value(key, fmt::format("gives {} particles along an axis; a periodic glass needs "
+                                       "at least {:.0f} (two kernel supports at hydro.neighbours "
+                                       "= {:g})",
+                                       count, std::ceil(needed), config.real("hydro.neighbours")));
+}
+
 std::vector<std::array<double, 3>> glass(std::array<std::size_t, 3> counts, double spacing,
                                          const GlassSettings& settings) {
   const auto thinnest = static_cast<std::size_t>(std::ceil(2.0 * settings.support));

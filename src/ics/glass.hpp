@@ -8,6 +8,7 @@
 #include <array>
 #include <cstddef>
 #include <cstdint>
+#include <string>
 #include <vector>
 
 #include "stardag/config.hpp"
@@ -29,6 +30,11 @@ struct GlassSettings {
 
 // The settings for a generator's glass: its kernel holds hydro.neighbours, seed ics.seed.
 GlassSettings glass_settings(const Config& config);
+
+// Fails on `key` unless `count` particles along an axis span two kernel supports, as a
+// periodic glass needs.
+void check_glass_axis(const Config& config, const GlassSettings& settings, std::size_t count,
+                      const std::string& key);
 
 // A periodic glass of counts[0] x counts[1] x counts[2] particles in the box
 // [0, counts * spacing) per axis: one particle at random in each lattice cell (stratified, so

@@ -95,8 +95,9 @@ Snapshot sedov(const Config& config) {
   ParticleStore& gas = detail::make_store(snapshot, Species::gas, n * n * n);
   auto u = gas.real(Field::internal_energy);
   if (glass) {
-    detail::fill_glass(gas, 0, {n, n, n}, d, {0.0, 0.0, 0.0}, snapshot.header.box_size,
-                       detail::glass_settings(config));
+    const detail::GlassSettings settings = detail::glass_settings(config);
+    detail::check_glass_axis(config, settings, n, "ics.n");
+    detail::fill_glass(gas, 0, {n, n, n}, d, {0.0, 0.0, 0.0}, snapshot.header.box_size, settings);
     inject_nearest_centre(gas, wanted, u_blast, u_background);
   } else {
     const long long s_max = whole_shells(config, n, wanted);

@@ -46,6 +46,7 @@ Snapshot sod(const Config& config) {
     // Each half its own periodic glass (seeds seed and seed + 1), side by side as SWIFT's
     // glass tubes; the interfaces need no gap, as the glasses have no planes to space.
     detail::GlassSettings settings = detail::glass_settings(config);
+    detail::check_glass_axis(config, settings, layers, "ics.transverse_layers");
     const auto& box = snapshot.header.box_size;
     detail::fill_glass(gas, 0, left, d, {0.0, 0.0, 0.0}, box, settings);
     ++settings.seed;

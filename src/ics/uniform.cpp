@@ -37,11 +37,14 @@ Snapshot uniform(const Config& config) {
   const bool glass = config.string("ics.arrangement") == "glass";
   if (glass && jitter > 0.0)
     config.fail_value("ics.jitter", "displaces lattice points; a glass has none (leave it 0)");
-  if (glass)
-    detail::fill_glass(store, 0, counts, spacing, {0.0, 0.0, 0.0}, box,
-                       detail::glass_settings(config));
-  else
+  if (glass) {
+    const detail::GlassSettings settings = detail::glass_settings(config);
+    for (int d = 0; d < 3; ++d)
+      detail::check_glass_axis(config, settings, counts[d], d == 0 ? "ics.n" : "ics.box_size");
+    detail::fill_glass(store, 0, counts, spacing, {0.0, 0.0, 0.0}, box, settings);
+  } else {
     detail::fill_lattice(store, 0, counts, spacing, {0.0, 0.0, 0.0});
+  }
 
   if (jitter > 0.0) {
     detail::Random random(static_cast<std::uint64_t>(config.integer("ics.seed")));

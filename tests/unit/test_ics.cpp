@@ -279,9 +279,13 @@ TEST(IcGlass, BadArrangements) {
   EXPECT_NE(error_of("uniform", "n: 8, arrangement: glass, jitter: 0.5").find("ics.jitter"),
             std::string::npos);
   // A side of 4 spacings is narrower than two kernel supports (4.5 spacings at 48 neighbours).
-  EXPECT_NE(error_of("uniform", "n: 8, box_size: [1, 0.5, 1], arrangement: glass")
-                .find("two kernel supports"),
+  const std::string thin = error_of("uniform", "n: 8, box_size: [1, 0.5, 1], arrangement: glass");
+  EXPECT_NE(thin.find("ics.box_size"), std::string::npos) << thin;
+  EXPECT_NE(thin.find("two kernel supports"), std::string::npos) << thin;
+  EXPECT_NE(error_of("sod", "n: 16, transverse_layers: 4, arrangement: glass")
+                .find("ics.transverse_layers"),
             std::string::npos);
+  EXPECT_NE(error_of("sedov", "n: 4, arrangement: glass").find("ics.n"), std::string::npos);
 }
 
 TEST(IcSod, TwoLatticesWithDensityRatioEight) {
