@@ -536,11 +536,18 @@ std::size_t migrate(Particles& particles,
       destination[i] = domains.owner(k[i]);
       ++send_counts[static_cast<std::size_t>(destination[i])];
     }
+    // When no particle of the species changes rank anywhere (always on one rank), the
+    // exchange would copy every store into itself: skip it (the order would not change).
+    unsigned long long leaving =
+        store.size() - static_cast<std::size_t>(send_counts[static_cast<std::size_t>(rank)]);
+    unsigned long long moving = 0;
+    MPI_Allreduce(&leaving, &moving, 1, MPI_UNSIGNED_LONG_LONG, MPI_SUM, comm);
+    if (moving == 0) continue;
     std::vector<std::size_t> order(store.size());
     std::iota(order.begin(), order.end(), std::size_t{0});
     std::stable_sort(order.begin(), order.end(),
                      [&](std::size_t a, std::size_t b) { return destination[a] < destination[b]; });
-    sent += store.size() - static_cast<std::size_t>(send_counts[static_cast<std::size_t>(rank)]);
+    sent += leaving;
     ParticleStore incoming = exchange_particles(store, order, send_counts, comm);
     store = std::move(incoming);
   }

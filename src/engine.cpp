@@ -274,15 +274,8 @@ void run(const RunOptions& options) {
     const StepReport report = simulation.step_to(target, traced);
     if (traced) traces.write(simulation, report.step);
     if (!first_written) {
-      const Snapshot forces = simulation.snapshot_now();
       // ... and the densities and smoothing lengths of the first density loop.
-      for (Species s : kAllSpecies)
-        for (Field f : {Field::acceleration, Field::potential, Field::time_step, Field::density,
-                        Field::smoothing_length}) {
-          if (!forces.particles[s].has(f)) continue;
-          const auto from = forces.particles[s].real(f);
-          std::copy(from.begin(), from.end(), first.particles[s].real(f).begin());
-        }
+      simulation.copy_first_forces(first);
       snapshots.write(first);
       first = Snapshot{};  // a whole copy of the particles: not kept for the run
       first_written = true;

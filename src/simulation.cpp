@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <numeric>
 
 #include "stardag/error.hpp"
 #include "stardag/halo.hpp"
@@ -926,19 +927,57 @@ StepReport Simulation::step_to(Tick tick, bool trace) {
   return report;
 }
 
+std::vector<std::size_t> Simulation::own_particles(Species s) const {
+  const int k = static_cast<int>(s);
+  std::vector<std::size_t> own;
+  if (copies_ == 0) {
+    own.resize(state_.particles[s].size());
+    std::iota(own.begin(), own.end(), std::size_t{0});
+    return own;
+  }
+  for (std::size_t c = 0; c < local_cell_.size(); ++c) {
+    if (!local_cell_[c]) continue;
+    const Cell& cell = cells_.cells[cells_.top_level[c]];
+    for (std::size_t i = cell.begin[k]; i < cell.end[k]; ++i) own.push_back(i);
+  }
+  return own;
+}
+
+void Simulation::copy_first_forces(Snapshot& first) const {
+  for (Species s : kAllSpecies) {
+    const ParticleStore& store = state_.particles[s];
+    ParticleStore& out = first.particles[s];
+    const std::vector<std::size_t> own = own_particles(s);
+    if (own.size() != out.size())
+      fail("internal: the first snapshot holds {} particles of a species, the run {}", out.size(),
+           own.size());
+    for (Field f :
+         {Field::acceleration, Field::potential, Field::density, Field::smoothing_length}) {
+      if (!store.has(f) || !out.has(f)) continue;
+      const auto from = store.real(f);
+      auto to = out.real(f);
+      const int c = field_info(f).components;
+      for (std::size_t j = 0; j < own.size(); ++j)
+        for (int q = 0; q < c; ++q) to[c * j + q] = from[c * own[j] + q];
+    }
+    if (hydro_ && s == Species::gas && out.size() > 0) {  // the total: gravity plus SPH
+      const auto sph = store.real(Field::hydro_acceleration);
+      auto acc = out.real(Field::acceleration);
+      for (std::size_t j = 0; j < own.size(); ++j)
+        for (int q = 0; q < 3; ++q) acc[3 * j + q] += sph[3 * own[j] + q];
+    }
+    if (!out.has(Field::time_step)) continue;
+    auto step = out.real(Field::time_step);
+    const auto bins = store.integer(Field::time_bin);
+    for (std::size_t j = 0; j < own.size(); ++j)
+      step[j] = static_cast<double>(step_length(bins[own[j]])) * timeline_.tick_length();
+  }
+}
+
 Snapshot Simulation::snapshot_now() const {
   Snapshot out = state_;
   if (copies_ > 0)  // only this rank's particles, not the copies of others'
-    for (Species s : kAllSpecies) {
-      const int k = static_cast<int>(s);
-      std::vector<std::size_t> own;
-      for (std::size_t c = 0; c < local_cell_.size(); ++c) {
-        if (!local_cell_[c]) continue;
-        const Cell& cell = cells_.cells[cells_.top_level[c]];
-        for (std::size_t i = cell.begin[k]; i < cell.end[k]; ++i) own.push_back(i);
-      }
-      out.particles[s].select(own);
-    }
+    for (Species s : kAllSpecies) out.particles[s].select(own_particles(s));
   out.header.time = timeline_.time(now_);
   const double t = timeline_.time(now_);
   if (hydro_) {  // Acceleration is the total: gravity plus SPH

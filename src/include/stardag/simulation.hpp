@@ -50,6 +50,10 @@ class Simulation {
   // The particles as at the current time: positions are drifted; velocities of particles
   // between kicks are predicted to now (as Gadget-2 writes them).
   Snapshot snapshot_now() const;
+  // Writes into `first`, a snapshot_now() taken before the first step, what that step's force
+  // computation found (acceleration, potential, step, density, smoothing length), without
+  // a second whole copy of the particles.
+  void copy_first_forces(Snapshot& first) const;
   const Snapshot& state() const { return state_; }
   const tasks::TaskGraph& graph() const { return *graph_; }
   const CellTree& cells() const { return cells_; }
@@ -71,6 +75,8 @@ class Simulation {
   double rebuild_seconds() const { return rebuild_seconds_; }  // this rank's
 
  private:
+  // This rank's particles of a species (not the copies of others'), in store order.
+  std::vector<std::size_t> own_particles(Species s) const;
   // The halo exchange with one other rank (see halo.hpp): the cells whose data go there and
   // the cells here that copy its cells, with a message buffer per phase (positions,
   // densities, bins).
