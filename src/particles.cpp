@@ -144,15 +144,17 @@ void ParticleStore::select(std::span<const std::size_t> order) {
     for (std::size_t j = 0; j < n; ++j) integer_scratch[j] = column[order[j]];
     column.swap(integer_scratch);
   }
-  std::vector<double> scratch;
   for (const FieldInfo& info : kFieldTable) {
     if (!has(info.field) || info.type != ValueType::real) continue;
     auto& column = real_[index(info.field)];
     const int c = info.components;
-    scratch.resize(static_cast<std::size_t>(c) * n);
+    // A fresh column of the exact size each time: a scratch buffer shared by fields of 1 and
+    // 3 components would leave scalar columns with the capacity of vector ones (64^3: the
+    // store grew from 57 to 94 MB over the rebuilds).
+    std::vector<double> fresh(static_cast<std::size_t>(c) * n);
     for (std::size_t j = 0; j < n; ++j)
-      for (int k = 0; k < c; ++k) scratch[c * j + k] = column[c * order[j] + k];
-    column.swap(scratch);
+      for (int k = 0; k < c; ++k) fresh[c * j + k] = column[c * order[j] + k];
+    column.swap(fresh);
   }
   size_ = n;
 }
