@@ -140,17 +140,6 @@ double wrap_into(double x, double side) {
   return x < side ? x : 0.0;  // x + side can round up to side itself
 }
 
-}  // namespace
-
-GlassSettings glass_settings(const Config& config) {
-  GlassSettings settings;
-  settings.support = std::cbrt(3.0 * config.real("hydro.neighbours") / (4.0 * std::numbers::pi));
-  settings.seed = static_cast<std::uint64_t>(config.integer("ics.seed"));
-  return settings;
-}
-
-namespace {
-
 std::vector<std::array<double, 3>> relaxed(std::array<std::size_t, 3> counts, double spacing,
                                            const GlassSettings& settings) {
   const double h = settings.support * spacing;
@@ -237,24 +226,36 @@ std::size_t tile_count(std::size_t count, std::size_t largest, std::size_t thinn
   return count;
 }
 
+// The fewest particles along an axis of a periodic glass: two kernel supports, so that a
+// neighbour has one image.
+std::size_t thinnest_axis(const GlassSettings& settings) {
+  return static_cast<std::size_t>(std::ceil(2.0 * settings.support));
+}
+
 }  // namespace
+
+GlassSettings glass_settings(const Config& config) {
+  GlassSettings settings;
+  settings.support = std::cbrt(3.0 * config.real("hydro.neighbours") / (4.0 * std::numbers::pi));
+  settings.seed = static_cast<std::uint64_t>(config.integer("ics.seed"));
+  return settings;
+}
 
 void check_glass_axis(const Config& config, const GlassSettings& settings, std::size_t count,
                       const std::string& key) {
-  const double needed = 2.0 * settings.support;
-  if (static_cast<double>(count) < needed)
-    config.fail_value(key, fmt::format("gives {} particles along an axis; a periodic glass needs "
-                                       "at least {:.0f} (two kernel supports at hydro.neighbours "
-                                       "= {:g})",
-                                       count, std::ceil(needed), config.real("hydro.neighbours")));
+  if (count < thinnest_axis(settings))
+    config.fail_value(key,
+                      fmt::format("gives {} particles along an axis; a periodic glass needs "
+                                  "at least {} (two kernel supports at hydro.neighbours = "
+                                  "{:g})",
+                                  count, thinnest_axis(settings), config.real("hydro.neighbours")));
 }
 
 std::vector<std::array<double, 3>> glass(std::array<std::size_t, 3> counts, double spacing,
                                          const GlassSettings& settings) {
-  const auto thinnest = static_cast<std::size_t>(std::ceil(2.0 * settings.support));
   std::array<std::size_t, 3> tile{}, repeats{};
   for (int d = 0; d < 3; ++d) {
-    tile[d] = tile_count(counts[d], settings.largest_tile, thinnest);
+    tile[d] = tile_count(counts[d], settings.largest_tile, thinnest_axis(settings));
     repeats[d] = counts[d] / tile[d];
   }
   const std::vector<std::array<double, 3>> one = relaxed(tile, spacing, settings);

@@ -115,23 +115,16 @@ class Batcher {
   alignas(64) std::size_t hit_j_[kPairBatch];
 };
 
-// The neighbours of the target of `sep` among plain candidate ranges; see Batcher.
-template <bool kPeriodic, typename Keep, typename Batch>
-STARDAG_HYDRO_INLINE void for_each_batch(const Separation<kPeriodic>& sep,
-                                         std::span<const IndexRange> candidates, Keep&& keep,
-                                         Batch&& batch) {
-  Batcher<kPeriodic, Keep, Batch> batcher(sep, keep, batch);
-  for (const IndexRange& range : candidates) batcher.scan(range);
-  batcher.finish();
-}
-
-// The same, for loops written once for both kinds of candidates: plain ranges have no box to
-// test, so reach2 goes unused.
+// The neighbours of the target of `sep` among plain candidate ranges; see Batcher. Plain
+// ranges have no box to test, so reach2 goes unused (the loops are written once for both
+// kinds of candidates).
 template <bool kPeriodic, typename Reach, typename Keep, typename Batch>
 STARDAG_HYDRO_INLINE void for_each_batch(const Separation<kPeriodic>& sep,
                                          std::span<const IndexRange> candidates, Reach&&,
                                          Keep&& keep, Batch&& batch) {
-  for_each_batch(sep, candidates, keep, batch);
+  Batcher<kPeriodic, Keep, Batch> batcher(sep, keep, batch);
+  for (const IndexRange& range : candidates) batcher.scan(range);
+  batcher.finish();
 }
 
 // The same among candidate cells, skipping those whose box lies farther from the target
