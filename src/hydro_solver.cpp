@@ -45,6 +45,8 @@ void HydroSolver::reset(const CellTree& cells, std::size_t gas_count) {
   force_min_bins_.assign(gas_count, hydro::kNoNeighbourBin);
   wake_bins_.assign(gas_count, -1);
   copy_woken_.assign(gas_count, 0);
+  asleep_.assign(gas_count, 0);
+  sleeper_signals_.assign(gas_count, 0.0);
   energy_memo_.assign(gas_count, Memo{});
   leaf_of_node_.assign(cells.cells.size(), -1);
   for (std::size_t c = 0; c < cells.top_level.size(); ++c)
@@ -58,6 +60,7 @@ void HydroSolver::reset(const CellTree& cells, std::size_t gas_count) {
     for (std::size_t first = range.begin; first < range.end; first += kChunk)
       chunk_ranges_.push_back({first, std::min(first + kChunk, range.end)});
   }
+  foreign_chunk_.assign(chunk_ranges_.size(), 0);
   chunk_changed_.assign(chunk_ranges_.size(), 1);
   chunk_min_bin_.assign(chunk_ranges_.size(), 0);
   chunk_claimed_ = std::make_unique<std::atomic<std::uint64_t>[]>(chunk_ranges_.size());
@@ -67,6 +70,14 @@ void HydroSolver::reset(const CellTree& cells, std::size_t gas_count) {
     chunk_ready_[k].store(0);
   }
   begin_step(now_);
+}
+
+void HydroSolver::set_local_cells(const std::vector<char>& local) {
+  for (std::size_t c = 0; c < local.size(); ++c) {
+    const int end =
+        c + 1 < first_chunk_.size() ? first_chunk_[c + 1] : static_cast<int>(chunk_ranges_.size());
+    for (int k = first_chunk_[c]; k < end; ++k) foreign_chunk_[k] = local[c] ? 0 : 1;
+  }
 }
 
 void HydroSolver::ensure_force_inputs(int chunk, const ParticleStore& gas) {
@@ -399,20 +410,48 @@ std::uint64_t HydroSolver::limiter_cell(int cell, const ParticleStore& gas,
                                         const Timeline& timeline) {
   const CellState& state = cell_state_[cell];
   const hydro::IndexRange range = gas_range(cell);
-  for (std::size_t i = range.begin; i < range.end; ++i) wake_bins_[i] = -1;
   if (range.size() == 0) return 0;
   const auto bins = gas.integer(Field::time_bin);
   const auto begins = gas.integer(Field::step_begin);
+  const auto h = gas.real(Field::smoothing_length);
+  const auto wake_to = [&](std::size_t i, int bin) {
+    if (bin < bins[i] && (wake_bins_[i] < 0 || bin < wake_bins_[i])) wake_bins_[i] = bin;
+  };
+  const auto courant_bin = [&](std::size_t i, double signal) {
+    return std::max(timeline.bin_for(hydro::courant_time_step(h[i], signal, courant_)), 0);
+  };
+  // Signal wake-ups: a sleeping particle takes the Courant step that the largest signal
+  // velocity with its neighbours as they are now asks for (what a force loop now would give
+  // it), so that a shock never runs into sleeping gas. The force loops of this rank's active
+  // gas measured it for their pairs; pairs of two sleepers keep the velocities their last
+  // check saw, so need none.
+  std::uint64_t checked = 0;
+  for (std::size_t i = range.begin; i < range.end; ++i) {
+    wake_bins_[i] = -1;
+    const double signal = sleeper_signals_[i];
+    if (signal == 0.0) continue;
+    sleeper_signals_[i] = 0.0;
+    if (signal_wake_ups_ && begins[i] != now_) {
+      wake_to(i, courant_bin(i, signal));
+      ++checked;
+    }
+  }
   ensure_changed();
   std::vector<hydro::CandidateCell> changed;
   hydro::CandidateList candidates;
   std::vector<int> ids;
   gather(cell, state.h_max, true, changed, &ids, true);
-  if (changed.empty()) return 0;
-  // Signal wake-ups read the sound speeds of the changed chunks and of the cell's own.
-  const bool by_signal = signal_wake_ups_;
+  if (changed.empty()) return checked;
+  // Active copies of another rank's gas had their force loops there: their signals to this
+  // rank's sleepers are measured here, against those chunks only.
+  std::vector<hydro::CandidateCell> foreign;
+  if (signal_wake_ups_)
+    for (std::size_t k = 0; k < ids.size(); ++k)
+      if (foreign_chunk_[ids[k]]) foreign.push_back(changed[k]);
+  const bool by_signal = !foreign.empty();
   if (by_signal) {
-    for (const int id : ids) ensure_force_inputs(id, gas);
+    for (const int id : ids)
+      if (foreign_chunk_[id]) ensure_force_inputs(id, gas);
     for (std::size_t k = 0; k < state.chunks.size(); ++k)
       ensure_force_inputs(first_chunk_[cell] + static_cast<int>(k), gas);
   }
@@ -426,10 +465,8 @@ std::uint64_t HydroSolver::limiter_cell(int cell, const ParticleStore& gas,
     return lowest != std::numeric_limits<std::int64_t>::max() &&
            hydro::limit_time_bin(static_cast<int>(bin), static_cast<int>(lowest), margin) < bin;
   };
-  const hydro::LimiterParticles particles{gas.real(Field::coordinates),
-                                          gas.real(Field::smoothing_length), bins,
+  const hydro::LimiterParticles particles{gas.real(Field::coordinates), h, bins,
                                           predicted_velocities_, sound_speeds_};
-  const auto h = gas.real(Field::smoothing_length);
   // A particle that renewed its step got, from its force loop, the smallest bin among its
   // neighbours as they stood at the start of the step (right for all that did not change
   // since); against the chunks that changed it is checked here, like everyone else.
@@ -438,7 +475,14 @@ std::uint64_t HydroSolver::limiter_cell(int cell, const ParticleStore& gas,
                ? std::min<std::int64_t>(lowest_changed_near, force_min_bins_[i])
                : lowest_changed_near;
   };
-  std::uint64_t checked = 0;
+  const auto lowest_bin_of = [&](const hydro::CandidateList& list) {
+    std::int64_t lowest = std::numeric_limits<std::int64_t>::max();
+    for (const hydro::CandidateCell& near : list)
+      for (std::size_t j = near.range.begin; j < near.range.end; ++j)
+        lowest = std::min(lowest, bins[j]);
+    return lowest;
+  };
+  hydro::CandidateList foreign_candidates;
   for (std::size_t k = 0; k < state.chunks.size(); ++k) {
     const hydro::CandidateCell& chunk = state.chunks[k];
     bool any = false;
@@ -450,32 +494,37 @@ std::uint64_t HydroSolver::limiter_cell(int cell, const ParticleStore& gas,
     if (candidates.empty()) continue;
     // The lowest bin among the changed chunks that can reach this one: most sleeping chunks
     // near fast gas are in reach of none of its faster chunks, and need no particle loop.
-    std::int64_t lowest_near = std::numeric_limits<std::int64_t>::max();
-    for (const hydro::CandidateCell& near : candidates)
-      for (std::size_t j = near.range.begin; j < near.range.end; ++j)
-        lowest_near = std::min(lowest_near, bins[j]);
+    const std::int64_t lowest_near = lowest_bin_of(candidates);
+    std::int64_t lowest_foreign = std::numeric_limits<std::int64_t>::max();
+    if (by_signal) {
+      filter(chunk, chunk.h_max, true, foreign, foreign_candidates);
+      lowest_foreign = lowest_bin_of(foreign_candidates);
+    }
     bool needed = false;
     for (std::size_t i = chunk.range.begin; i < chunk.range.end && !needed; ++i)
-      needed = (by_signal && begins[i] != now_ && bins[i] > lowest_near) ||
+      needed = (begins[i] != now_ && bins[i] > lowest_foreign) ||
                limited(bins[i], lowest_for(i, lowest_near));
     if (!needed) continue;
     // Bounds over the candidates that can be a neighbour of any particle here (within
     // max(h_j, the chunk's h_max) of its box), in one branch-free pass: their smallest bin,
-    // which bounds each particle's smallest neighbour bin from below, and the largest
-    // c_j + 3 |v_j - v_ref| (v_ref the chunk's mean velocity). A pair's signal velocity is at
-    // most c_i + c_j + 3 |v_i - v_j| <= c_i + 3 |v_i - v_ref| + c_j + 3 |v_j - v_ref|, so a
-    // particle whose Courant bin at that bound is no shorter than its own cannot be woken by
-    // the signal and needs only the bins check, whose result the signal check would give
-    // too. Both prune without changing a result (Sedov 64^3: the bound settles 75% of the
-    // signal checks).
+    // which bounds each particle's smallest neighbour bin from below, and (over the foreign
+    // candidates) the largest c_j + 3 |v_j - v_ref| (v_ref the chunk's mean velocity). A
+    // pair's signal velocity is at most c_i + c_j + 3 |v_i - v_j| <= c_i + 3 |v_i - v_ref| +
+    // c_j + 3 |v_j - v_ref|, so a particle whose Courant bin at that bound is no shorter than
+    // its own cannot be woken by the signal. Both prune without changing a result.
     std::array<double, 3> v_ref{};
-    for (std::size_t i = chunk.range.begin; i < chunk.range.end; ++i)
-      for (int d = 0; d < 3; ++d) v_ref[d] += predicted_velocities_[3 * i + d];
-    for (int d = 0; d < 3; ++d) v_ref[d] /= static_cast<double>(chunk.range.size());
     const hydro::ChunkBounds bounds = hydro::chunk_neighbour_bounds(
-        particles, candidates, chunk.centre, chunk.half_width, chunk.h_max, v_ref, by_signal, box_);
-    const double far_signal = bounds.max_signal_part;
+        particles, candidates, chunk.centre, chunk.half_width, chunk.h_max, v_ref, false, box_);
     const std::int64_t lowest_box = bounds.lowest_bin;
+    double far_signal = 0.0;
+    if (lowest_foreign != std::numeric_limits<std::int64_t>::max()) {
+      for (std::size_t i = chunk.range.begin; i < chunk.range.end; ++i)
+        for (int d = 0; d < 3; ++d) v_ref[d] += predicted_velocities_[3 * i + d];
+      for (int d = 0; d < 3; ++d) v_ref[d] /= static_cast<double>(chunk.range.size());
+      far_signal = hydro::chunk_neighbour_bounds(particles, foreign_candidates, chunk.centre,
+                                                 chunk.half_width, chunk.h_max, v_ref, true, box_)
+                       .max_signal_part;
+    }
     const auto signal_can_wake = [&](std::size_t i) {
       double dv2 = 0.0;
       for (int d = 0; d < 3; ++d) {
@@ -486,31 +535,20 @@ std::uint64_t HydroSolver::limiter_cell(int cell, const ParticleStore& gas,
       // A relative margin far above rounding keeps the bound above the loop's own sums.
       const double bound =
           (1.0 + 1e-9) * std::max(2.0 * c_i, c_i + far_signal + 3.0 * std::sqrt(dv2));
-      const int courant = timeline.bin_for(hydro::courant_time_step(h[i], bound, courant_));
-      return std::max(courant, 0) < bins[i];
+      return courant_bin(i, bound) < bins[i];
     };
     for (std::size_t i = chunk.range.begin; i < chunk.range.end; ++i) {
-      // A sleeping particle next to faster gas: the limiter's bin, or shorter if the signal
-      // velocity with its neighbours as they are now asks for it (the Courant condition it
-      // would get from a force loop now), so that a shock never runs into sleeping gas.
-      if (by_signal && begins[i] != now_ && bins[i] > lowest_near && signal_can_wake(i)) {
+      if (begins[i] != now_ && bins[i] > lowest_foreign && signal_can_wake(i)) {
         const hydro::NeighbourSignal signal =
-            hydro::neighbour_signal(particles, i, candidates, box_);
-        int allowed = hydro::limit_time_bin(static_cast<int>(bins[i]), signal.min_bin, margin);
-        if (signal.max_signal_velocity > 0.0) {
-          const int courant = timeline.bin_for(
-              hydro::courant_time_step(h[i], signal.max_signal_velocity, courant_));
-          allowed = std::min(allowed, std::max(courant, 0));
-        }
-        if (allowed < bins[i]) wake_bins_[i] = allowed;
+            hydro::neighbour_signal(particles, i, foreign_candidates, box_);
+        if (signal.max_signal_velocity > 0.0)
+          wake_to(i, courant_bin(i, signal.max_signal_velocity));
         ++checked;
-        continue;
       }
       if (!limited(bins[i], lowest_for(i, lowest_box))) continue;
       int lowest = hydro::min_neighbour_bin(particles, i, candidates, box_);
       if (begins[i] == now_) lowest = std::min<int>(lowest, force_min_bins_[i]);
-      const int allowed = hydro::limit_time_bin(static_cast<int>(bins[i]), lowest, margin);
-      if (allowed < bins[i]) wake_bins_[i] = allowed;
+      wake_to(i, hydro::limit_time_bin(static_cast<int>(bins[i]), lowest, margin));
       ++checked;
     }
   }

@@ -168,7 +168,10 @@ void Simulation::rebuild() {
   keys_ = keys;
   make_peers(plan);
   if (gravity_) gravity_->reset(cells_, frame_);
-  if (hydro_) hydro_->reset(cells_, state_.particles[Species::gas].size());
+  if (hydro_) {
+    hydro_->reset(cells_, state_.particles[Species::gas].size());
+    if (ranks_ > 1) hydro_->set_local_cells(local_cell_);
+  }
   graph_ = std::make_unique<tasks::TaskGraph>(profiler_);
   tasks::StepGraphOptions options;
   options.gravity = gravity_.has_value();
@@ -702,7 +705,9 @@ std::uint64_t Simulation::drift_cell(int c) {
     // first (dt = 0) included.
     const double t = timeline_.time(now_);
     ParticleStore& gas = state_.particles[Species::gas];
-    hydro_->predict_cell(c, gas, dt, [&](std::size_t i) { return t - step_middle_time(gas, i); });
+    hydro_->predict_cell(
+        c, gas, dt, [&](std::size_t i) { return t - step_middle_time(gas, i); },
+        [&](std::size_t i) { return active(gas, i); });
   }
   return dt != 0.0 ? cell.count() : (hydro_ ? cell.count(Species::gas) : 0);
 }

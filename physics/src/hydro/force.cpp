@@ -1,6 +1,7 @@
 #include "stardag/physics/hydro/force.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cmath>
 
 #include "pair_loop.hpp"
@@ -18,10 +19,19 @@ STARDAG_HYDRO_INLINE double dw_dr(double r, double hinv) {
   return kernel_shape_dw(r * hinv) * scale;
 }
 
-template <bool kPeriodic, bool kBins, typename Candidates>
+// slot = max(slot, value), atomically: several force tasks may raise one sleeper's slot.
+inline void raise_to(double& slot, double value) {
+  std::atomic_ref<double> shared(slot);
+  double seen = shared.load(std::memory_order_relaxed);
+  while (value > seen && !shared.compare_exchange_weak(seen, value, std::memory_order_relaxed)) {
+  }
+}
+
+template <bool kPeriodic, bool kBins, bool kRecord, typename Candidates>
 STARDAG_HYDRO_INLINE HydroForce force_impl(const ForceParticles& p, std::size_t i,
                                            const Candidates& candidates, const MinimumImage& image,
-                                           const ForceParams& params) {
+                                           const ForceParams& params,
+                                           const SleeperSignals* sleepers) {
   const double* x = p.positions.data();
   const double* v = p.velocities.data();
   const double* m = p.masses.data();
@@ -101,6 +111,9 @@ STARDAG_HYDRO_INLINE HydroForce force_impl(const ForceParticles& p, std::size_t 
           div_sum += div[t];
           v_sig_max = std::max(v_sig_max, vsig[t]);
         }
+        if constexpr (kRecord)
+          for (std::size_t t = 0; t < n; ++t)
+            if (sleepers->asleep[js[t]]) raise_to(sleepers->largest[js[t]], vsig[t]);
         count += static_cast<double>(n);
       });
   HydroForce f;
@@ -117,14 +130,20 @@ template <typename Candidates>
 STARDAG_HYDRO_INLINE HydroForce dispatch(const ForceParticles& particles, std::size_t i,
                                          const Candidates& candidates,
                                          const std::array<double, 3>& box,
-                                         const ForceParams& params) {
+                                         const ForceParams& params,
+                                         const SleeperSignals* sleepers = nullptr) {
   const MinimumImage image(box);
   const bool bins = !particles.time_bins.empty();
+  if (sleepers) {  // the simulation's loop: always with bins
+    return image.periodic
+               ? force_impl<true, true, true>(particles, i, candidates, image, params, sleepers)
+               : force_impl<false, true, true>(particles, i, candidates, image, params, sleepers);
+  }
   if (image.periodic)
-    return bins ? force_impl<true, true>(particles, i, candidates, image, params)
-                : force_impl<true, false>(particles, i, candidates, image, params);
-  return bins ? force_impl<false, true>(particles, i, candidates, image, params)
-              : force_impl<false, false>(particles, i, candidates, image, params);
+    return bins ? force_impl<true, true, false>(particles, i, candidates, image, params, nullptr)
+                : force_impl<true, false, false>(particles, i, candidates, image, params, nullptr);
+  return bins ? force_impl<false, true, false>(particles, i, candidates, image, params, nullptr)
+              : force_impl<false, false, false>(particles, i, candidates, image, params, nullptr);
 }
 
 void store(const HydroForce& f, std::size_t i, const ForceResults& out) {
@@ -147,8 +166,8 @@ HydroForce hydro_force(const ForceParticles& particles, std::size_t i,
 STARDAG_HYDRO_CLONES
 HydroForce hydro_force(const ForceParticles& particles, std::size_t i,
                        const CandidateList& candidates, const std::array<double, 3>& box,
-                       const ForceParams& params) {
-  return dispatch(particles, i, candidates, box, params);
+                       const ForceParams& params, const SleeperSignals* sleepers) {
+  return dispatch(particles, i, candidates, box, params, sleepers);
 }
 
 HydroForce hydro_force(const ForceParticles& particles, std::size_t i,

@@ -56,8 +56,8 @@ class HydroSolver {
   // Task bodies; `active(i)` says whether gas particle i's step ends now, `lag(i)` is the
   // time from the middle of its step to now (what velocities and entropies are predicted
   // over).
-  template <typename Lag>
-  void predict_cell(int cell, ParticleStore& gas, double drift_dt, Lag&& lag);
+  template <typename Lag, typename Active>
+  void predict_cell(int cell, ParticleStore& gas, double drift_dt, Lag&& lag, Active&& active);
   template <typename Active>
   std::uint64_t density_cell(int cell, ParticleStore& gas, Active&& active);
   // `initial`: the ICs' internal energies become entropies (the first step).
@@ -81,6 +81,9 @@ class HydroSolver {
   // boxes and start bins), final densities (then import_densities its reach), new bins and
   // whether the owner woke them in the last step (then note_bins).
   void import_cell(int cell, const ParticleStore& gas);
+  // After reset, on more than one rank: which cells are this rank's (the others hold copies,
+  // whose force loops run elsewhere, so their signals reach the limiter by its own loop).
+  void set_local_cells(const std::vector<char>& local);
   void import_densities(int cell, const ParticleStore& gas);
   std::span<double> predicted_velocities() { return predicted_velocities_; }
   std::span<double> predicted_entropies() { return predicted_entropies_; }
@@ -192,6 +195,11 @@ class HydroSolver {
   std::vector<double> pressure_terms_, sound_speeds_, balsara_;
   std::vector<int> wake_bins_;
   std::vector<std::uint8_t> copy_woken_;  // copies of other ranks' gas: woken in the last step
+  // Sleeping gas this step (set by the drift), and the largest signal velocity an active
+  // neighbour's force loop measured with it (read and cleared by its limiter).
+  std::vector<std::uint8_t> asleep_;
+  std::vector<double> sleeper_signals_;
+  std::vector<std::uint8_t> foreign_chunk_;  // chunks of cells holding other ranks' gas
   struct Memo {
     double entropy = std::numeric_limits<double>::quiet_NaN();  // NaN: never equal, so unset
     double density = std::numeric_limits<double>::quiet_NaN();
@@ -239,8 +247,9 @@ void HydroSolver::box_chunks(int cell, const ParticleStore& gas, Each&& each) {
   }
 }
 
-template <typename Lag>
-void HydroSolver::predict_cell(int cell, ParticleStore& gas, double drift_dt, Lag&& lag) {
+template <typename Lag, typename Active>
+void HydroSolver::predict_cell(int cell, ParticleStore& gas, double drift_dt, Lag&& lag,
+                               Active&& active) {
   const auto vel = gas.real(Field::velocities);
   const auto grav = gas.real(Field::acceleration);
   const auto hydro = gas.real(Field::hydro_acceleration);
@@ -260,6 +269,7 @@ void HydroSolver::predict_cell(int cell, ParticleStore& gas, double drift_dt, La
     predicted_entropies_[i] = entropy[i] + entropy_rate[i] * dt;
     start_bins_[i] = bins[i] < 0 ? physics::hydro::kNoNeighbourBin
                                  : static_cast<physics::hydro::TimeBin>(bins[i]);
+    asleep_[i] = !active(i);
     if (drift_dt != 0.0 && div_v[i] != 0.0) {  // Gadget-2's prediction, first order in div v dt
       rho[i] = physics::hydro::predict_density(rho[i], div_v[i], drift_dt);
       h[i] = physics::hydro::predict_smoothing_length(h[i], div_v[i], drift_dt);
@@ -332,6 +342,9 @@ std::uint64_t HydroSolver::force_cell(int cell, ParticleStore& gas, Active&& act
   std::vector<int> chunk_ids;
   gather(cell, radius, true, near, &chunk_ids);
   for (const int chunk : chunk_ids) ensure_force_inputs(chunk, gas);
+  // Sleeping neighbours learn the signal velocities of their pairs (see limiter_cell).
+  const physics::hydro::SleeperSignals sleepers{asleep_, sleeper_signals_};
+  const physics::hydro::SleeperSignals* record = signal_wake_ups_ ? &sleepers : nullptr;
   const physics::hydro::ForceParticles particles{gas.real(Field::coordinates),
                                                  predicted_velocities_,
                                                  gas.real(Field::masses),
@@ -355,7 +368,7 @@ std::uint64_t HydroSolver::force_cell(int cell, ParticleStore& gas, Active&& act
     for (std::size_t i = chunk.range.begin; i < chunk.range.end; ++i) {
       if (!active(i)) continue;
       const physics::hydro::HydroForce f =
-          physics::hydro::hydro_force(particles, i, candidates, box_, force_params_);
+          physics::hydro::hydro_force(particles, i, candidates, box_, force_params_, record);
       for (int k = 0; k < 3; ++k) acceleration[3 * i + k] = f.acceleration[k];
       entropy_rate[i] = f.entropy_rate;
       signal_velocity[i] = f.max_signal_velocity;

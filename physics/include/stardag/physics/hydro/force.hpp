@@ -14,6 +14,7 @@
 // cell) of it, not only those within the target's own h.
 #include <array>
 #include <cstddef>
+#include <cstdint>
 #include <span>
 
 #include "stardag/physics/hydro/neighbours.hpp"
@@ -52,6 +53,17 @@ struct HydroForce {
   double divergence = 0.0;  // -sum_j (m_j / rho_j) v_ij . grad_i W(h_i): div v at final rho
 };
 
+// What the force loop of an active particle i tells its sleeping neighbours: for each j with
+// asleep[j], largest[j] is raised (atomically) to v_sig,ij if that is larger. Sleeping gas
+// ahead of a shock learns this way, from the pairs the force loops compute anyway, the
+// Courant step it would need now (the signal wake-up of limiter.hpp). Only a maximum is
+// taken, so the result does not depend on the order the tasks run in. Needs time_bins in
+// the ForceParticles.
+struct SleeperSignals {
+  std::span<const std::uint8_t> asleep;
+  std::span<double> largest;
+};
+
 // The force on particle i (its densities, pressure terms... must be final) from the
 // candidate ranges, which must include every j within max(h_i, h_j) of i. With
 // CandidateCells, cells farther from i than max(h_i, cell.h_max) are skipped.
@@ -60,7 +72,7 @@ HydroForce hydro_force(const ForceParticles& particles, std::size_t i,
                        const ForceParams& params);
 HydroForce hydro_force(const ForceParticles& particles, std::size_t i,
                        const CandidateList& candidates, const std::array<double, 3>& box,
-                       const ForceParams& params);
+                       const ForceParams& params, const SleeperSignals* sleepers = nullptr);
 // The same, building the list (for tests and occasional callers).
 HydroForce hydro_force(const ForceParticles& particles, std::size_t i,
                        std::span<const CandidateCell> candidates, const std::array<double, 3>& box,
