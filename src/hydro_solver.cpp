@@ -45,7 +45,7 @@ void HydroSolver::reset(const CellTree& cells, std::size_t gas_count) {
   force_min_bins_.assign(gas_count, hydro::kNoNeighbourBin);
   wake_bins_.assign(gas_count, -1);
   copy_woken_.assign(gas_count, 0);
-  asleep_.assign(gas_count, 0);
+  sleeper_thresholds_.assign(gas_count, std::numeric_limits<double>::infinity());
   sleeper_signals_.assign(gas_count, 0.0);
   energy_memo_.assign(gas_count, Memo{});
   leaf_of_node_.assign(cells.cells.size(), -1);

@@ -171,6 +171,7 @@ void Simulation::rebuild() {
   if (hydro_) {
     hydro_->reset(cells_, state_.particles[Species::gas].size());
     if (ranks_ > 1) hydro_->set_local_cells(local_cell_);
+    hydro_->set_tick_length(timeline_.tick_length());
   }
   graph_ = std::make_unique<tasks::TaskGraph>(profiler_);
   tasks::StepGraphOptions options;

@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <random>
 
@@ -250,33 +251,37 @@ TEST(HydroLimiter, NeighbourSignalIsWhatTheForceLoopFinds) {
 }
 
 // The force loops of active particles tell each sleeping neighbour the largest signal
-// velocity of their pairs (the signal wake-up's input): a direct double loop over the
-// (active, sleeping) pairs within max(h_i, h_j) finds the same; the active and the sleepers
-// out of every active particle's reach are told nothing.
+// velocity of their pairs above its threshold (the signal wake-up's input): a direct double
+// loop over the (active, sleeping) pairs within max(h_i, h_j) finds the same; the active, the
+// sleepers out of every active particle's reach and those whose threshold no pair exceeds
+// are told nothing.
 TEST(HydroLimiter, SleepersLearnTheSignalOfTheirActivePairs) {
   Gas gas;
   const std::vector<CandidateCell> cells = periodic_cloud(gas, 35);
   const std::size_t n = gas.size();
   std::vector<TimeBin> bins(n, 5);
-  std::vector<std::uint8_t> asleep(n);
-  for (std::size_t i = 0; i < n; ++i) asleep[i] = (i * 7919) % 5 != 0;  // a fifth active
+  std::vector<double> threshold(n);
+  for (std::size_t i = 0; i < n; ++i)  // a fifth active; of the sleepers, some hard to wake
+    threshold[i] = (i * 7919) % 5 == 0 ? std::numeric_limits<double>::infinity()
+                                       : (i % 2 == 0 ? 0.0 : 2.5 * gas.c[i]);
+  const auto asleep = [&](std::size_t i) { return std::isfinite(threshold[i]); };
   std::vector<double> largest(n, 0.0);
-  const SleeperSignals sleepers{asleep, largest};
+  const SleeperSignals sleepers{threshold, largest};
   const CandidateList list(cells);
   for (std::size_t i = 0; i < n; ++i)
-    if (!asleep[i]) {
+    if (!asleep(i)) {
       const HydroForce with =
           hydro_force(gas.force_view(bins), i, list, gas.box, {1.0, kGamma}, &sleepers);
       const HydroForce without = hydro_force(gas.force_view(bins), i, list, gas.box, {1.0, kGamma});
       ASSERT_EQ(with.max_signal_velocity, without.max_signal_velocity) << i;
       ASSERT_EQ(with.acceleration[0], without.acceleration[0]) << i;
     }
-  std::size_t told = 0;
+  std::size_t told = 0, held_back = 0;
   for (std::size_t j = 0; j < n; ++j) {
     double expected = 0.0;
-    if (asleep[j])
+    if (asleep(j))
       for (std::size_t i = 0; i < n; ++i) {
-        if (asleep[i]) continue;
+        if (asleep(i)) continue;
         double r2 = 0.0, approach = 0.0;
         for (int k = 0; k < 3; ++k) {
           double d = gas.pos[3 * i + k] - gas.pos[3 * j + k];
@@ -288,11 +293,15 @@ TEST(HydroLimiter, SleepersLearnTheSignalOfTheirActivePairs) {
           expected =
               std::max(expected, signal_velocity(gas.c[i], gas.c[j], approach / std::sqrt(r2)));
       }
+    if (expected <= threshold[j]) {
+      held_back += expected > 0.0;
+      expected = 0.0;
+    }
     ASSERT_NEAR(largest[j], expected, 1e-12 * expected) << j;
     told += largest[j] > 0.0;
   }
-  EXPECT_GT(told, n / 2);  // most sleepers have an active neighbour
-  EXPECT_LT(told, n);
+  EXPECT_GT(told, n / 3);  // most sleepers have an active neighbour
+  EXPECT_GT(held_back, n / 20);
 }
 
 // The limiter's chunk bounds hold for every particle of the chunk: no neighbour runs on a

@@ -113,7 +113,7 @@ STARDAG_HYDRO_INLINE HydroForce force_impl(const ForceParticles& p, std::size_t 
         }
         if constexpr (kRecord)
           for (std::size_t t = 0; t < n; ++t)
-            if (sleepers->asleep[js[t]]) raise_to(sleepers->largest[js[t]], vsig[t]);
+            if (vsig[t] > sleepers->threshold[js[t]]) raise_to(sleepers->largest[js[t]], vsig[t]);
         count += static_cast<double>(n);
       });
   HydroForce f;

@@ -84,6 +84,8 @@ class HydroSolver {
   // After reset, on more than one rank: which cells are this rank's (the others hold copies,
   // whose force loops run elsewhere, so their signals reach the limiter by its own loop).
   void set_local_cells(const std::vector<char>& local);
+  // The timeline's tick, by which the drift knows the length of each sleeper's step.
+  void set_tick_length(double seconds) { tick_length_ = seconds; }
   void import_densities(int cell, const ParticleStore& gas);
   std::span<double> predicted_velocities() { return predicted_velocities_; }
   std::span<double> predicted_entropies() { return predicted_entropies_; }
@@ -173,6 +175,7 @@ class HydroSolver {
   physics::hydro::ForceParams force_params_;
   std::array<double, 3> box_;
   double max_h_;  // half the shortest periodic side (one image per neighbour)
+  double tick_length_ = 0.0;
 
   const CellTree* cells_ = nullptr;
   std::vector<CellState> cell_state_;
@@ -195,9 +198,10 @@ class HydroSolver {
   std::vector<double> pressure_terms_, sound_speeds_, balsara_;
   std::vector<int> wake_bins_;
   std::vector<std::uint8_t> copy_woken_;  // copies of other ranks' gas: woken in the last step
-  // Sleeping gas this step (set by the drift), and the largest signal velocity an active
-  // neighbour's force loop measured with it (read and cleared by its limiter).
-  std::vector<std::uint8_t> asleep_;
+  // Per gas particle, the pair signal velocity that would wake it (set by the drift; infinite
+  // for active gas), and the largest above it an active neighbour's force loop measured
+  // (read and cleared by its limiter).
+  std::vector<double> sleeper_thresholds_;
   std::vector<double> sleeper_signals_;
   std::vector<std::uint8_t> foreign_chunk_;  // chunks of cells holding other ranks' gas
   struct Memo {
@@ -269,11 +273,18 @@ void HydroSolver::predict_cell(int cell, ParticleStore& gas, double drift_dt, La
     predicted_entropies_[i] = entropy[i] + entropy_rate[i] * dt;
     start_bins_[i] = bins[i] < 0 ? physics::hydro::kNoNeighbourBin
                                  : static_cast<physics::hydro::TimeBin>(bins[i]);
-    asleep_[i] = !active(i);
     if (drift_dt != 0.0 && div_v[i] != 0.0) {  // Gadget-2's prediction, first order in div v dt
       rho[i] = physics::hydro::predict_density(rho[i], div_v[i], drift_dt);
       h[i] = physics::hydro::predict_smoothing_length(h[i], div_v[i], drift_dt);
     }
+    // Above this pair signal velocity the Courant step 2 C h / v_sig is shorter than the
+    // sleeper's step (a relative margin far above rounding: never too high).
+    sleeper_thresholds_[i] =
+        active(i) || bins[i] < 0
+            ? std::numeric_limits<double>::infinity()
+            : (1.0 - 1e-9) * 2.0 * courant_ * h[i] /
+                  (static_cast<double>(Timeline::step_ticks(static_cast<int>(bins[i]))) *
+                   tick_length_);
   });
 }
 
@@ -343,7 +354,7 @@ std::uint64_t HydroSolver::force_cell(int cell, ParticleStore& gas, Active&& act
   gather(cell, radius, true, near, &chunk_ids);
   for (const int chunk : chunk_ids) ensure_force_inputs(chunk, gas);
   // Sleeping neighbours learn the signal velocities of their pairs (see limiter_cell).
-  const physics::hydro::SleeperSignals sleepers{asleep_, sleeper_signals_};
+  const physics::hydro::SleeperSignals sleepers{sleeper_thresholds_, sleeper_signals_};
   const physics::hydro::SleeperSignals* record = signal_wake_ups_ ? &sleepers : nullptr;
   const physics::hydro::ForceParticles particles{gas.real(Field::coordinates),
                                                  predicted_velocities_,

@@ -14,7 +14,6 @@
 // cell) of it, not only those within the target's own h.
 #include <array>
 #include <cstddef>
-#include <cstdint>
 #include <span>
 
 #include "stardag/physics/hydro/neighbours.hpp"
@@ -53,14 +52,15 @@ struct HydroForce {
   double divergence = 0.0;  // -sum_j (m_j / rho_j) v_ij . grad_i W(h_i): div v at final rho
 };
 
-// What the force loop of an active particle i tells its sleeping neighbours: for each j with
-// asleep[j], largest[j] is raised (atomically) to v_sig,ij if that is larger. Sleeping gas
-// ahead of a shock learns this way, from the pairs the force loops compute anyway, the
-// Courant step it would need now (the signal wake-up of limiter.hpp). Only a maximum is
-// taken, so the result does not depend on the order the tasks run in. Needs time_bins in
-// the ForceParticles.
+// What the force loop of an active particle i tells its sleeping neighbours: for each j whose
+// threshold[j] v_sig,ij exceeds, largest[j] is raised (atomically) to v_sig,ij if that is
+// larger. Sleeping gas ahead of a shock learns this way, from the pairs the force loops
+// compute anyway, the Courant step it would need now (the signal wake-up of limiter.hpp); the
+// threshold, infinite for active gas, is the signal its present step already allows, so that
+// most pairs cost no atomic operation. Only a maximum is taken, so the result does not depend
+// on the order the tasks run in. Needs time_bins in the ForceParticles.
 struct SleeperSignals {
-  std::span<const std::uint8_t> asleep;
+  std::span<const double> threshold;
   std::span<double> largest;
 };
 
