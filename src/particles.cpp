@@ -107,25 +107,6 @@ void ParticleStore::resize(std::size_t n) {
   }
 }
 
-std::span<double> ParticleStore::real(Field f) {
-  assert(has(f) && field_info(f).type == ValueType::real);
-  return real_[index(f)];
-}
-std::span<const double> ParticleStore::real(Field f) const {
-  assert(has(f) && field_info(f).type == ValueType::real);
-  return real_[index(f)];
-}
-std::span<std::int64_t> ParticleStore::integer(Field f) {
-  assert(has(f) && field_info(f).type == ValueType::integer);
-  return integer_[index(f)];
-}
-std::span<const std::int64_t> ParticleStore::integer(Field f) const {
-  assert(has(f) && field_info(f).type == ValueType::integer);
-  return integer_[index(f)];
-}
-std::span<std::uint64_t> ParticleStore::ids() { return ids_; }
-std::span<const std::uint64_t> ParticleStore::ids() const { return ids_; }
-
 void ParticleStore::permute(std::span<const std::size_t> order) {
   assert(order.size() == size_);
   select(order);

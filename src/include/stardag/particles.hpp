@@ -2,6 +2,7 @@
 // Structure-of-arrays particle stores, one per species, and the single field registry that
 // drives reading, writing and sorting. Adding a field is one line in kFieldTable
 // (particles.cpp) plus its enumerator below.
+#include <cassert>
 #include <array>
 #include <cstdint>
 #include <span>
@@ -108,12 +109,26 @@ class ParticleStore {
   bool has(Field f) const;
   void resize(std::size_t n);
 
-  std::span<double> real(Field f);
-  std::span<const double> real(Field f) const;
-  std::span<std::uint64_t> ids();
-  std::span<const std::uint64_t> ids() const;
-  std::span<std::int64_t> integer(Field f);
-  std::span<const std::int64_t> integer(Field f) const;
+  // Inline: the per-particle loops of the step (drift, kicks, statistics) call these for
+  // every particle. Asserts that the species has the field and that it is of the type.
+  std::span<double> real(Field f) {
+    assert(has(f) && field_info(f).type == ValueType::real);
+    return real_[index(f)];
+  }
+  std::span<const double> real(Field f) const {
+    assert(has(f) && field_info(f).type == ValueType::real);
+    return real_[index(f)];
+  }
+  std::span<std::uint64_t> ids() { return ids_; }
+  std::span<const std::uint64_t> ids() const { return ids_; }
+  std::span<std::int64_t> integer(Field f) {
+    assert(has(f) && field_info(f).type == ValueType::integer);
+    return integer_[index(f)];
+  }
+  std::span<const std::int64_t> integer(Field f) const {
+    assert(has(f) && field_info(f).type == ValueType::integer);
+    return integer_[index(f)];
+  }
 
   // Convenience for 3-vectors: element k of particle i.
   double& vec(Field f, std::size_t i, int k) { return real_[index(f)][3 * i + k]; }
