@@ -4,8 +4,9 @@
                    post-shock plateau density and pressure within 3% at n = 64, shock within
                    one smoothing length of the exact position, L1(rho) falling with n;
   sedov            Sedov blast on a 32^3 lattice to t = 0.05: the radius of the density peak
-                   within 4% x 64/n of the exact shock radius, energy kept to 5e-3, also
-                   with max_step 0.01 (cold gas asleep until the signal wake-ups);
+                   within 4% x 64/n of the exact shock radius, energy kept to 5e-3, and
+                   to 3.8e-3 with max_step 0.01 (cold gas asleep until the signal wake-ups;
+                   bins alone give 4.3e-3);
   wake_ups         a mild blast (pressure contrast ~6, 32^3) with hydro.max_bin_difference = 0,
                    so that sleeping neighbours are woken all the time, half of them at the
                    start of their new step: total energy kept to 2e-4 on synchronised rows
@@ -157,16 +158,16 @@ def case_sedov(cwd):
         if not e[key] < 5e-3:
             failures.append(f"energy: {key} = {e[key]:.2e} (limit 5e-3)")
     # The same blast with the cold gas asleep on long steps (max_step 0.01, 20 times the
-    # default): the shock reaches gas that its bin alone would keep asleep, and the limiter's
-    # signal wake-ups must wake it in time for the energy to stay within the same limit
-    # (bins alone: 5.4e-3).
+    # default): the shock reaches gas that its bin alone would keep asleep, and the signal
+    # wake-ups (from the force loops of the active gas) must wake it in time: 3.1e-3 with
+    # them, 4.3e-3 with bins alone (hydro.signal_wake_up=false).
     slow = simulate(cwd, "sedov", "slow", f"ics.n={n}", "output.times=[0.05]", "time.end=0.05",
                     "time.max_step=0.01")
     e_slow = sedov.energy_figures(slow, 0.05)
     report(f"sedov n={n} max_step=0.01", e_slow)
-    if not e_slow["max_relative_change_synchronised"] < 5e-3:
+    if not e_slow["max_relative_change_synchronised"] < 3.8e-3:
         failures.append(f"energy with max_step 0.01: "
-                        f"{e_slow['max_relative_change_synchronised']:.2e} (limit 5e-3)")
+                        f"{e_slow['max_relative_change_synchronised']:.2e} (limit 3.8e-3)")
     verdict(failures)
     print(f"ok: Sedov n={n}: peak at {f['peak_radius']:.4f} vs R = {f['shock_radius_exact']:.4f} "
           f"({f['peak_radius_error']:+.2%}); |dE/E| <= {e['max_relative_change_synchronised']:.1e}"
