@@ -2,8 +2,8 @@
 // Structure-of-arrays particle stores, one per species, and the single field registry that
 // drives reading, writing and sorting. Adding a field is one line in kFieldTable
 // (particles.cpp) plus its enumerator below.
-#include <cassert>
 #include <array>
+#include <cassert>
 #include <cstdint>
 #include <span>
 #include <string>
