@@ -62,6 +62,7 @@ void HydroSolver::reset(const CellTree& cells, std::size_t gas_count) {
   }
   foreign_chunk_.assign(chunk_ranges_.size(), 0);
   chunk_changed_.assign(chunk_ranges_.size(), 1);
+  chunk_woken_.assign(chunk_ranges_.size(), 0);
   chunk_min_bin_.assign(chunk_ranges_.size(), 0);
   chunk_claimed_ = std::make_unique<std::atomic<std::uint64_t>[]>(chunk_ranges_.size());
   chunk_ready_ = std::make_unique<std::atomic<std::uint64_t>[]>(chunk_ranges_.size());
@@ -267,7 +268,7 @@ void HydroSolver::note_bins(int cell, const ParticleStore& gas) {
   for (std::size_t k = 0; k < state.chunks.size(); ++k) {
     const hydro::IndexRange chunk = state.chunks[k].range;
     std::int64_t chunk_lowest = std::numeric_limits<std::int64_t>::max();
-    bool changed = state.woken;  // the last step's wake-ups: somewhere in the cell
+    bool changed = chunk_woken_[first_chunk_[cell] + static_cast<int>(k)] != 0;  // last step's
     for (std::size_t i = chunk.begin; i < chunk.end; ++i) {
       chunk_lowest = std::min(chunk_lowest, bins[i]);
       changed = changed || begins[i] == now_ || copy_woken_[i];  // a new step began now

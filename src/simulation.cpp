@@ -465,7 +465,7 @@ void Simulation::pack(Peer& peer, int phase) {
         } else {
           *out++ = std::bit_cast<double>(store.integer(Field::time_bin)[i]);
           *out++ = std::bit_cast<double>(store.integer(Field::step_begin)[i]);
-          *out++ = hydro->woken(cell_of_gas_[i]) ? 1.0 : 0.0;
+          *out++ = hydro->woken(cell_of_gas_[i], i) ? 1.0 : 0.0;
         }
       }
     }
@@ -834,10 +834,12 @@ void Simulation::apply_wake_ups(int c) {
   auto bins = gas.integer(Field::time_bin);
   auto begins = gas.integer(Field::step_begin);
   bool changed = false;
+  hydro_->clear_woken(c);
   for (std::size_t i = cell.begin[g]; i < cell.end[g]; ++i) {
     const int bin = hydro_->wake_bin(i);
     if (bin < 0) continue;
     changed = true;
+    hydro_->note_woken(c, i);
     if (begins[i] == now_) {  // active: its new step just becomes shorter
       bins[i] = bin;
       continue;
@@ -854,7 +856,6 @@ void Simulation::apply_wake_ups(int c) {
     const double opened_to = begins[i] == now_ ? timeline_.time(now_) : step_middle_time(gas, i);
     kick_particle(gas, i, opened_to - old_middle);
   }
-  hydro_->note_wake_ups(c, changed);
   if (!changed) return;
   Tick next = kTimelineTicks;
   for_each_in_cell(cell, state_.particles, [&](ParticleStore& store, std::size_t i) {

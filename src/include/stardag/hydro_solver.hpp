@@ -71,8 +71,15 @@ class HydroSolver {
   std::uint64_t limiter_cell(int cell, const ParticleStore& gas, const Timeline& timeline);
   // The bin the limiter imposes on gas particle i this step, or -1 for none.
   int wake_bin(std::size_t i) const { return wake_bins_[i]; }
-  // After kick1 applied the wake-ups of a cell: whether any particle was woken.
-  void note_wake_ups(int cell, bool any) { cell_state_[cell].woken = any; }
+  // Kick1 applies the wake-ups of a cell: it clears the cell's record of the last step's and
+  // notes each woken particle (its chunk's bins changed, which the limiters nearby read in
+  // the next step).
+  void clear_woken(int cell) {
+    const int first = first_chunk_[cell];
+    const auto count = static_cast<int>(cell_state_[cell].chunks.size());
+    std::fill(chunk_woken_.begin() + first, chunk_woken_.begin() + first + count, 0);
+  }
+  void note_woken(int cell, std::size_t i) { chunk_woken_[chunk_of(cell, i)] = 1; }
 
   const HydroCellWork& work(int cell) const { return work_[cell]; }
 
@@ -89,7 +96,8 @@ class HydroSolver {
   void import_densities(int cell, const ParticleStore& gas);
   std::span<double> predicted_velocities() { return predicted_velocities_; }
   std::span<double> predicted_entropies() { return predicted_entropies_; }
-  bool woken(int cell) const { return cell_state_[cell].woken; }
+  // Whether gas particle i of the cell, or another of its chunk, was woken in the last step.
+  bool woken(int cell, std::size_t i) const { return chunk_woken_[chunk_of(cell, i)] != 0; }
   void set_copy_woken(std::size_t i, bool woken) { copy_woken_[i] = woken; }
   double h_max(int cell) const { return cell_state_[cell].h_max; }
 
@@ -116,7 +124,6 @@ class HydroSolver {
     std::array<double, 3> half_width{};
     double h_max = 0.0;            // largest h of the cell's gas (after ghost)
     std::uint64_t active_gas = 0;  // active gas this step (from density)
-    bool woken = false;            // the limiter woke some of its gas in the last step
     // The gas in chunks of kChunk consecutive (Peano-Hilbert-ordered, so compact) particles,
     // each with its box and largest h: the units the SPH loops test against a target's reach.
     std::vector<physics::hydro::CandidateCell> chunks;
@@ -144,6 +151,10 @@ class HydroSolver {
   void ensure_changed();
 
   physics::hydro::IndexRange gas_range(int cell) const;
+  // The global number of the chunk of the cell that holds gas particle i.
+  int chunk_of(int cell, std::size_t i) const {
+    return first_chunk_[cell] + static_cast<int>((i - gas_range(cell).begin) / kChunk);
+  }
   // The chunks of the cells with gas that come within max(radius, their h_max if
   // `with_reach`) of the box of `cell`: the candidates of the SPH loops (their global chunk
   // numbers in `chunk_ids`; with `only_changed`, only chunks whose bins changed this step).
@@ -187,6 +198,7 @@ class HydroSolver {
   Tick now_ = 0;
   // Per chunk, after time_step: whether a bin in it changed this step, and its smallest bin.
   std::vector<std::uint8_t> chunk_changed_;
+  std::vector<std::uint8_t> chunk_woken_;  // per chunk: some gas in it woken in the last step
   std::vector<std::int64_t> chunk_min_bin_;
   std::vector<NodeBox> nodes_;
   std::atomic<bool> boxes_ready_{false}, reach_ready_{false}, changed_ready_{false};
