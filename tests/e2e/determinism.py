@@ -11,14 +11,14 @@ CONFIGS = sys.argv[1:] or ["plummer"]
 
 def main():
     base = workdir("determinism")
-    for spec in CONFIGS:
+    for number, spec in enumerate(CONFIGS):
         name, _, overrides = spec.partition(":")
         sets = []
         for item in filter(None, overrides.split("&")):
             sets += ["--set", item]
         dirs = []
         for threads in (1, 2):
-            cwd = base / f"{name}-{len(dirs)}-{threads}"
+            cwd = base / f"{number}-{name}-{threads}"
             cwd.mkdir()
             code, out, err = run(["run", SOURCE / "configs" / f"{name}.yaml", "--threads", threads,
                                   "--set", "output.directory=out", "--set",
