@@ -32,8 +32,10 @@ double HydroSolver::courant_step(const ParticleStore& gas, std::size_t i) const 
   return hydro::courant_time_step(gas.real(Field::smoothing_length)[i], v_sig, courant_);
 }
 
-void HydroSolver::reset(const CellTree& cells, std::size_t gas_count) {
+void HydroSolver::reset(const CellTree& cells, std::size_t gas_count, double tick_length,
+                        const std::vector<char>& local) {
   cells_ = &cells;
+  tick_length_ = tick_length;
   cell_state_.assign(cells.top_level.size(), CellState{});
   work_.assign(cells.top_level.size(), HydroCellWork{});
   predicted_velocities_.assign(3 * gas_count, 0.0);
@@ -61,6 +63,9 @@ void HydroSolver::reset(const CellTree& cells, std::size_t gas_count) {
       chunk_ranges_.push_back({first, std::min(first + kChunk, range.end)});
   }
   foreign_chunk_.assign(chunk_ranges_.size(), 0);
+  for (std::size_t c = 0; c < local.size(); ++c)
+    if (!local[c])
+      std::fill_n(foreign_chunk_.begin() + first_chunk_[c], chunk_count(static_cast<int>(c)), 1);
   chunk_changed_.assign(chunk_ranges_.size(), 1);
   chunk_woken_.assign(chunk_ranges_.size(), 0);
   chunk_min_bin_.assign(chunk_ranges_.size(), 0);
@@ -71,14 +76,6 @@ void HydroSolver::reset(const CellTree& cells, std::size_t gas_count) {
     chunk_ready_[k].store(0);
   }
   begin_step(now_);
-}
-
-void HydroSolver::set_local_cells(const std::vector<char>& local) {
-  for (std::size_t c = 0; c < local.size(); ++c) {
-    const int end =
-        c + 1 < first_chunk_.size() ? first_chunk_[c + 1] : static_cast<int>(chunk_ranges_.size());
-    for (int k = first_chunk_[c]; k < end; ++k) foreign_chunk_[k] = local[c] ? 0 : 1;
-  }
 }
 
 void HydroSolver::ensure_force_inputs(int chunk, const ParticleStore& gas) {
@@ -430,12 +427,10 @@ std::uint64_t HydroSolver::limiter_cell(int cell, const ParticleStore& gas,
   for (std::size_t i = range.begin; i < range.end; ++i) {
     wake_bins_[i] = -1;
     const double signal = sleeper_signals_[i];
-    if (signal == 0.0) continue;
+    if (signal == 0.0) continue;  // only sleepers are raised, and only with signal wake-ups
     sleeper_signals_[i] = 0.0;
-    if (signal_wake_ups_ && begins[i] != now_) {
-      wake_to(i, courant_bin(i, signal));
-      ++checked;
-    }
+    wake_to(i, courant_bin(i, signal));
+    ++checked;
   }
   ensure_changed();
   std::vector<hydro::CandidateCell> changed;

@@ -169,9 +169,8 @@ void Simulation::rebuild() {
   make_peers(plan);
   if (gravity_) gravity_->reset(cells_, frame_);
   if (hydro_) {
-    hydro_->reset(cells_, state_.particles[Species::gas].size());
-    if (ranks_ > 1) hydro_->set_local_cells(local_cell_);
-    hydro_->set_tick_length(timeline_.tick_length());
+    hydro_->reset(cells_, state_.particles[Species::gas].size(), timeline_.tick_length(),
+                  ranks_ > 1 ? local_cell_ : std::vector<char>{});
   }
   graph_ = std::make_unique<tasks::TaskGraph>(profiler_);
   tasks::StepGraphOptions options;

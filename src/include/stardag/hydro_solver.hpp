@@ -47,8 +47,12 @@ class HydroSolver {
   // The Courant step of an active gas particle after its force computation.
   double courant_step(const ParticleStore& gas, std::size_t i) const;
 
-  // After a rebuild: storage for the new cells and gas order.
-  void reset(const CellTree& cells, std::size_t gas_count);
+  // After a rebuild: storage for the new cells and gas order. `tick_length` is the
+  // timeline's tick (the drift turns sleepers' bins into step lengths with it); `local` says
+  // which cells are this rank's, empty on one rank (the others hold copies, whose force loops
+  // run elsewhere, so their signals reach the limiter by its own loop).
+  void reset(const CellTree& cells, std::size_t gas_count, double tick_length,
+             const std::vector<char>& local = {});
   // Before each step's graph runs (to tick `now`): the boxes of the cell tree and the force
   // inputs are to be made anew.
   void begin_step(Tick now);
@@ -75,9 +79,7 @@ class HydroSolver {
   // notes each woken particle (its chunk's bins changed, which the limiters nearby read in
   // the next step).
   void clear_woken(int cell) {
-    const int first = first_chunk_[cell];
-    const auto count = static_cast<int>(cell_state_[cell].chunks.size());
-    std::fill(chunk_woken_.begin() + first, chunk_woken_.begin() + first + count, 0);
+    std::fill_n(chunk_woken_.begin() + first_chunk_[cell], chunk_count(cell), 0);
   }
   void note_woken(int cell, std::size_t i) { chunk_woken_[chunk_of(cell, i)] = 1; }
 
@@ -88,11 +90,6 @@ class HydroSolver {
   // boxes and start bins), final densities (then import_densities its reach), new bins and
   // whether the owner woke them in the last step (then note_bins).
   void import_cell(int cell, const ParticleStore& gas);
-  // After reset, on more than one rank: which cells are this rank's (the others hold copies,
-  // whose force loops run elsewhere, so their signals reach the limiter by its own loop).
-  void set_local_cells(const std::vector<char>& local);
-  // The timeline's tick, by which the drift knows the length of each sleeper's step.
-  void set_tick_length(double seconds) { tick_length_ = seconds; }
   void import_densities(int cell, const ParticleStore& gas);
   std::span<double> predicted_velocities() { return predicted_velocities_; }
   std::span<double> predicted_entropies() { return predicted_entropies_; }
@@ -151,6 +148,7 @@ class HydroSolver {
   void ensure_changed();
 
   physics::hydro::IndexRange gas_range(int cell) const;
+  std::size_t chunk_count(int cell) const { return (gas_range(cell).size() + kChunk - 1) / kChunk; }
   // The global number of the chunk of the cell that holds gas particle i.
   int chunk_of(int cell, std::size_t i) const {
     return first_chunk_[cell] + static_cast<int>((i - gas_range(cell).begin) / kChunk);
@@ -291,12 +289,13 @@ void HydroSolver::predict_cell(int cell, ParticleStore& gas, double drift_dt, La
     }
     // Above this pair signal velocity the Courant step 2 C h / v_sig is shorter than the
     // sleeper's step (a relative margin far above rounding: never too high).
-    sleeper_thresholds_[i] =
-        active(i) || bins[i] < 0
-            ? std::numeric_limits<double>::infinity()
-            : (1.0 - 1e-9) * 2.0 * courant_ * h[i] /
-                  (static_cast<double>(Timeline::step_ticks(static_cast<int>(bins[i]))) *
-                   tick_length_);
+    if (signal_wake_ups_)
+      sleeper_thresholds_[i] =
+          active(i) || bins[i] < 0
+              ? std::numeric_limits<double>::infinity()
+              : (1.0 - 1e-9) * 2.0 * courant_ * h[i] /
+                    (static_cast<double>(Timeline::step_ticks(static_cast<int>(bins[i]))) *
+                     tick_length_);
   });
 }
 
