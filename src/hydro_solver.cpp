@@ -1,5 +1,6 @@
 #include "stardag/hydro_solver.hpp"
 
+#include <algorithm>
 #include <thread>
 
 #include "stardag/physics/hydro/eos.hpp"
@@ -334,12 +335,13 @@ std::uint64_t HydroSolver::ghost_cell(int cell, ParticleStore& gas, bool initial
   if (!state.pending.empty()) {
     ensure_boxes();
     // Candidates in two stages, as in density: the cell's (`near`, within `gathered`), then
-    // those of the pending particle's chunk (within `covered`); the pending come in chunk
-    // order, so a chunk's list serves all of its particles.
+    // those packed for the pending particles of a chunk (within `covered`); the pending come
+    // in chunk order, so a chunk's list serves all of its particles.
     std::vector<hydro::CandidateCell> near;
-    hydro::CandidateList candidates;
+    hydro::PackedCandidates candidates;
     double gathered = 0.0, covered = 0.0;
     std::size_t chunk = state.chunks.size();  // the chunk `candidates` was made for
+    std::size_t chunk_end = 0;                // the end of its run in `pending`
     const hydro::DensityParticles particles = density_particles(gas);
     // The lists reach the widest pending h (of the cell, of the chunk) with a small margin:
     // a Newton step moves h by ~1e-3, and every candidate beyond h costs a distance test.
@@ -356,10 +358,10 @@ std::uint64_t HydroSolver::ghost_cell(int cell, ParticleStore& gas, bool initial
         chunk = own;
         covered = 0.0;
         widest_in_chunk = 0.0;
-        for (std::size_t m = n;
-             m < state.pending.size() && (state.pending[m].index - range.begin) / kChunk == own;
-             ++m)
-          widest_in_chunk = std::max(widest_in_chunk, state.pending[m].state.h);
+        for (chunk_end = n; chunk_end < state.pending.size() &&
+                            (state.pending[chunk_end].index - range.begin) / kChunk == own;
+             ++chunk_end)
+          widest_in_chunk = std::max(widest_in_chunk, state.pending[chunk_end].state.h);
       }
       while (p.state.iterations < smoothing_.max_iterations) {
         if (!(p.state.h < max_h_)) break;
@@ -370,7 +372,13 @@ std::uint64_t HydroSolver::ghost_cell(int cell, ParticleStore& gas, bool initial
             gathered = std::max(covered, kMargin * widest_in_cell);
             gather(cell, gathered, false, near);
           }
-          filter(state.chunks[chunk], covered, false, near, candidates);
+          const auto pending_in_chunk =
+              [&, first = state.pending.begin() + static_cast<std::ptrdiff_t>(n),
+               last =
+                   state.pending.begin() + static_cast<std::ptrdiff_t>(chunk_end)](std::size_t i) {
+                return std::any_of(first, last, [i](const Pending& q) { return q.index == i; });
+              };
+          pack(state.chunks[chunk], pending_in_chunk, covered, false, near, gas, candidates);
         }
         const double h = p.state.h;
         sums = hydro::density_sums(particles, p.index, h, candidates, box_);

@@ -182,4 +182,25 @@ inline void update_h_max(std::vector<CandidateCell>& cells, const Gas& gas) {
   }
 }
 
+// The bounding box (centre, half widths) and largest h of particles [first, last): a target
+// group for PackedCandidates::pack.
+struct GroupBox {
+  std::array<double, 3> centre{}, half_width{};
+  double h_max = 0.0;
+};
+inline GroupBox group_box(const Gas& gas, std::size_t first, std::size_t last) {
+  GroupBox b;
+  for (std::size_t i = first; i < last; ++i) b.h_max = std::max(b.h_max, gas.h[i]);
+  for (int k = 0; k < 3; ++k) {
+    double lo = gas.pos[3 * first + k], hi = lo;
+    for (std::size_t i = first; i < last; ++i) {
+      lo = std::min(lo, gas.pos[3 * i + k]);
+      hi = std::max(hi, gas.pos[3 * i + k]);
+    }
+    b.centre[k] = 0.5 * (lo + hi);
+    b.half_width[k] = 0.5 * (hi - lo);
+  }
+  return b;
+}
+
 }  // namespace stardag::physics::hydro::testing

@@ -252,6 +252,61 @@ TEST(HydroDensity, CandidateCellsPruneWithoutChangingTheSums) {
   EXPECT_LT(fooled.neighbours, honest.neighbours);
 }
 
+// A packed list (each candidate particle tested once against a group's box) gives each
+// target of the group the very sums of its candidate cells, in a periodic and an open box;
+// in the periodic box, groups away from the faces need no minimum image, those at a face do.
+TEST(HydroDensity, PackedCandidatesGiveTheSameSums) {
+  for (const bool periodic : {true, false}) {
+    Gas gas = testing::uniform_gas(12, 0.7);
+    std::vector<CandidateCell> cells = testing::sort_into_cells(gas, 6);
+    gas.solve(48.0, 1e-6);
+    if (!periodic) gas.box = {0.0, 0.0, 0.0};  // the same particles, now with open faces
+    const MinimumImage image(gas.box);
+    std::size_t interior = 0, wrapping = 0, fewer = 0;
+    for (std::size_t first = 0; first < gas.size(); first += 8) {
+      const std::size_t last = std::min(first + 8, gas.size());
+      const testing::GroupBox box = testing::group_box(gas, first, last);
+      const double radius = box.h_max;
+      PackedCandidates packed;
+      packed.pack(cells, box.centre, box.half_width, radius, false, gas.pos, {}, image);
+      if (packed.size() < gas.size()) ++fewer;
+      for (std::size_t i = first; i < last; ++i) {
+        const DensitySums a = density_sums(gas.density_view(), i, gas.h[i], cells, gas.box);
+        const DensitySums b = density_sums(gas.density_view(), i, gas.h[i], packed, gas.box);
+        ASSERT_EQ(a.rho, b.rho) << i;
+        ASSERT_EQ(a.drho_dh, b.drho_dh) << i;
+        ASSERT_EQ(a.div_v, b.div_v) << i;
+        ASSERT_EQ(a.neighbours, b.neighbours) << i;
+      }
+      if (!periodic) {
+        ASSERT_FALSE(packed.wraps());
+        continue;
+      }
+      bool at_face = false;
+      for (int k = 0; k < 3; ++k)
+        at_face = at_face || box.centre[k] - box.half_width[k] < radius ||
+                  box.centre[k] + box.half_width[k] > gas.box[k] - radius;
+      if (at_face) wrapping += packed.wraps() ? 1 : 0;
+      const bool deep = [&] {
+        for (int k = 0; k < 3; ++k)
+          if (box.centre[k] - box.half_width[k] < 0.1 * gas.box[k] + radius ||
+              box.centre[k] + box.half_width[k] > 0.9 * gas.box[k] - radius)
+            return false;
+        return true;
+      }();
+      if (deep) {
+        EXPECT_FALSE(packed.wraps()) << first;
+        ++interior;
+      }
+    }
+    EXPECT_GT(fewer, gas.size() / 16);  // the packing does prune
+    if (periodic) {
+      EXPECT_GT(interior, 0u);
+      EXPECT_GT(wrapping, 0u);
+    }
+  }
+}
+
 TEST(HydroDensity, PredictionKeepsKernelMass) {
   const double rho = 2.0, h = 0.3, div = -1.7, dt = 0.01;
   const double before = kernel_mass(h, rho);

@@ -198,6 +198,33 @@ TEST(HydroForce, CandidateCellsGiveTheSameForces) {
   }
 }
 
+// A packed list with the force loop's reach (max(h_i, h_j): the scatter half included) gives
+// bitwise the forces of the candidate cells, for groups of 8 targets with unequal h.
+TEST(HydroForce, PackedCandidatesGiveTheSameForces) {
+  Gas gas;
+  const std::vector<CandidateCell> cells = periodic_cloud(gas, 22);
+  const MinimumImage image(gas.box);
+  std::size_t pruned = 0;
+  for (std::size_t first = 0; first < gas.size(); first += 8) {
+    const std::size_t last = std::min(first + 8, gas.size());
+    const testing::GroupBox box = testing::group_box(gas, first, last);
+    const double radius = box.h_max;
+    PackedCandidates packed;
+    packed.pack(cells, box.centre, box.half_width, radius, true, gas.pos, gas.h, image);
+    if (packed.size() < gas.size()) ++pruned;
+    for (std::size_t i = first; i < last; ++i) {
+      const HydroForce a = hydro_force(gas.force_view(), i, cells, gas.box, {1.0, kGamma});
+      const HydroForce b = hydro_force(gas.force_view(), i, packed, gas.box, {1.0, kGamma});
+      for (int k = 0; k < 3; ++k) ASSERT_EQ(a.acceleration[k], b.acceleration[k]) << i;
+      ASSERT_EQ(a.entropy_rate, b.entropy_rate) << i;
+      ASSERT_EQ(a.max_signal_velocity, b.max_signal_velocity) << i;
+      ASSERT_EQ(a.neighbours, b.neighbours) << i;
+      ASSERT_EQ(a.divergence, b.divergence) << i;
+    }
+  }
+  EXPECT_GT(pruned, 0u);
+}
+
 // The force loop's div v (by which the drift predicts the sleeping gas's rho and h) uses the
 // final densities as volumes: where all rho_j equal rho_i (a lattice interior) it is the
 // density loop's estimate, within the lattice-sum error of the exact 3a for v = a x.

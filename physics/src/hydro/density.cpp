@@ -4,6 +4,7 @@
 #include <cmath>
 #include <limits>
 #include <numbers>
+#include <type_traits>
 
 #include "pair_loop.hpp"
 #include "stardag/physics/hydro/kernel.hpp"
@@ -37,48 +38,52 @@ STARDAG_HYDRO_INLINE DensitySums sums_impl(const DensityParticles& p, std::size_
   const detail::Separation<kPeriodic> sep(x, target, image);
 
   double rho = 0.0, drho = 0.0, count = 0.0, div = 0.0, cx = 0.0, cy = 0.0, cz = 0.0;
-  detail::for_each_batch(
-      sep, candidates, [h2](double) STARDAG_HYDRO_LAMBDA { return h2; },
-      [h2](std::size_t, double r2) STARDAG_HYDRO_LAMBDA { return r2 < h2; },
-      [&](const std::size_t* js, const double* r2, std::size_t n) STARDAG_HYDRO_LAMBDA {
-        constexpr std::size_t kN = detail::kPairBatch;
-        double dx[kN], dy[kN], dz[kN], mj[kN], dvx[kN], dvy[kN], dvz[kN];
-        for (std::size_t t = 0; t < n; ++t) {
-          const std::size_t j = js[t];
-          dx[t] = sep(j, 0);
-          dy[t] = sep(j, 1);
-          dz[t] = sep(j, 2);
-          mj[t] = m[j];
-          dvx[t] = vxi - v[3 * j];
-          dvy[t] = vyi - v[3 * j + 1];
-          dvz[t] = vzi - v[3 * j + 2];
-        }
-        // Per-neighbour terms, branch-free so that the loop vectorises. grad_i W_ij =
-        // norm h^-4 (dw/dq) (x_i - x_j) / r; the self term has r = 0 and dw/dq = 0, and
-        // adding the least normal double to r (a no-op for any other r) keeps it 0 * finite.
-        double w_m[kN], wh_m[kN], g_div[kN], g_x[kN], g_y[kN], g_z[kN];
-        for (std::size_t t = 0; t < n; ++t) {
-          const double r = std::sqrt(r2[t]);
-          const double q = r * hinv;
-          const KernelShape k = kernel_shape(q);
-          const double g = mj[t] * k.dw / (r + std::numeric_limits<double>::min());
-          w_m[t] = mj[t] * k.w;
-          wh_m[t] = mj[t] * (3.0 * k.w + q * k.dw);  // dW/dh = -norm h^-4 (3 w + q dw/dq)
-          g_div[t] = g * (dvx[t] * dx[t] + dvy[t] * dy[t] + dvz[t] * dz[t]);
-          g_x[t] = g * (dvy[t] * dz[t] - dvz[t] * dy[t]);
-          g_y[t] = g * (dvz[t] * dx[t] - dvx[t] * dz[t]);
-          g_z[t] = g * (dvx[t] * dy[t] - dvy[t] * dx[t]);
-        }
-        for (std::size_t t = 0; t < n; ++t) {
-          rho += w_m[t];
-          drho -= wh_m[t];
-          div += g_div[t];
-          cx += g_x[t];
-          cy += g_y[t];
-          cz += g_z[t];
-        }
-        count += static_cast<double>(n);
-      });
+  const auto keep = [h2](std::size_t, double r2) STARDAG_HYDRO_LAMBDA { return r2 < h2; };
+  const auto batch = [&](const std::size_t* js, const double* r2,
+                         std::size_t n) STARDAG_HYDRO_LAMBDA {
+    constexpr std::size_t kN = detail::kPairBatch;
+    double dx[kN], dy[kN], dz[kN], mj[kN], dvx[kN], dvy[kN], dvz[kN];
+    for (std::size_t t = 0; t < n; ++t) {
+      const std::size_t j = js[t];
+      dx[t] = sep(j, 0);
+      dy[t] = sep(j, 1);
+      dz[t] = sep(j, 2);
+      mj[t] = m[j];
+      dvx[t] = vxi - v[3 * j];
+      dvy[t] = vyi - v[3 * j + 1];
+      dvz[t] = vzi - v[3 * j + 2];
+    }
+    // Per-neighbour terms, branch-free so that the loop vectorises. grad_i W_ij =
+    // norm h^-4 (dw/dq) (x_i - x_j) / r; the self term has r = 0 and dw/dq = 0, and
+    // adding the least normal double to r (a no-op for any other r) keeps it 0 * finite.
+    double w_m[kN], wh_m[kN], g_div[kN], g_x[kN], g_y[kN], g_z[kN];
+    for (std::size_t t = 0; t < n; ++t) {
+      const double r = std::sqrt(r2[t]);
+      const double q = r * hinv;
+      const KernelShape k = kernel_shape(q);
+      const double g = mj[t] * k.dw / (r + std::numeric_limits<double>::min());
+      w_m[t] = mj[t] * k.w;
+      wh_m[t] = mj[t] * (3.0 * k.w + q * k.dw);  // dW/dh = -norm h^-4 (3 w + q dw/dq)
+      g_div[t] = g * (dvx[t] * dx[t] + dvy[t] * dy[t] + dvz[t] * dz[t]);
+      g_x[t] = g * (dvy[t] * dz[t] - dvz[t] * dy[t]);
+      g_y[t] = g * (dvz[t] * dx[t] - dvx[t] * dz[t]);
+      g_z[t] = g * (dvx[t] * dy[t] - dvy[t] * dx[t]);
+    }
+    for (std::size_t t = 0; t < n; ++t) {
+      rho += w_m[t];
+      drho -= wh_m[t];
+      div += g_div[t];
+      cx += g_x[t];
+      cy += g_y[t];
+      cz += g_z[t];
+    }
+    count += static_cast<double>(n);
+  };
+  if constexpr (std::is_same_v<Candidates, PackedCandidates>)
+    detail::for_each_packed(sep, candidates, keep, batch);
+  else
+    detail::for_each_batch(
+        sep, candidates, [h2](double) STARDAG_HYDRO_LAMBDA { return h2; }, keep, batch);
   const double h3inv = kKernelNorm * hinv * hinv * hinv;
   const double h4inv = h3inv * hinv;
   DensitySums s;
@@ -106,6 +111,15 @@ DensitySums density_sums(const DensityParticles& particles, std::size_t i, doubl
   const MinimumImage image(box);
   return image.periodic ? sums_impl<true>(particles, i, h, candidates, image)
                         : sums_impl<false>(particles, i, h, candidates, image);
+}
+
+STARDAG_HYDRO_CLONES
+DensitySums density_sums(const DensityParticles& particles, std::size_t i, double h,
+                         const PackedCandidates& candidates, const std::array<double, 3>& box) {
+  const MinimumImage image(box);
+  return image.periodic && candidates.wraps()
+             ? sums_impl<true>(particles, i, h, candidates, image)
+             : sums_impl<false>(particles, i, h, candidates, image);
 }
 
 DensitySums density_sums(const DensityParticles& particles, std::size_t i, double h,

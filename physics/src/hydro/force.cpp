@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <atomic>
 #include <cmath>
+#include <type_traits>
 
 #include "pair_loop.hpp"
 #include "stardag/physics/hydro/eos.hpp"
@@ -52,70 +53,82 @@ STARDAG_HYDRO_INLINE HydroForce force_impl(const ForceParticles& p, std::size_t 
   double ax = 0.0, ay = 0.0, az = 0.0, entropy_sum = 0.0, count = 0.0, div_sum = 0.0;
   double v_sig_max = 2.0 * c_i;
   int min_bin = kNoNeighbourBin;
-  detail::for_each_batch(
-      sep, candidates,
-      [hi](double h_max) STARDAG_HYDRO_LAMBDA {
-        const double reach = std::max(hi, h_max);
-        return reach * reach;
-      },
-      // Gather and scatter neighbours; self (and any particle at the very same place, whose
-      // gradient vanishes) is left out.
-      [h, hi2](std::size_t j, double r2)
-          STARDAG_HYDRO_LAMBDA { return (r2 < std::max(hi2, h[j] * h[j])) & (r2 > 0.0); },
-      [&](const std::size_t* js, const double* r2, std::size_t n) STARDAG_HYDRO_LAMBDA {
-        constexpr std::size_t kN = detail::kPairBatch;
-        double dx[kN], dy[kN], dz[kN], dvx[kN], dvy[kN], dvz[kN];
-        double mj[kN], hj[kN], rhoj[kN], ptj[kN], cj[kN], balj[kN];
-        for (std::size_t t = 0; t < n; ++t) {
-          const std::size_t j = js[t];
-          dx[t] = sep(j, 0);
-          dy[t] = sep(j, 1);
-          dz[t] = sep(j, 2);
-          dvx[t] = vxi - v[3 * j];
-          dvy[t] = vyi - v[3 * j + 1];
-          dvz[t] = vzi - v[3 * j + 2];
-          mj[t] = m[j];
-          hj[t] = h[j];
-          rhoj[t] = rho[j];
-          ptj[t] = pt[j];
-          cj[t] = c[j];
-          balj[t] = bal[j];
-          if constexpr (kBins) min_bin = std::min(min_bin, static_cast<int>(bins[j]));
-        }
-        // The pair terms, branch-free so that the loop vectorises.
-        double fx[kN], fy[kN], fz[kN], heat[kN], vsig[kN], div[kN];
-        for (std::size_t t = 0; t < n; ++t) {
-          const double r = std::sqrt(r2[t]);
-          const double rinv = 1.0 / r;
-          const double dwi = dw_dr(r, hinv_i);
-          const double dwj = dw_dr(r, 1.0 / hj[t]);
-          const double w = (dvx[t] * dx[t] + dvy[t] * dy[t] + dvz[t] * dz[t]) * rinv;
-          vsig[t] = signal_velocity(c_i, cj[t], w);
-          const double visc = viscosity_pi(alpha, c_i, cj[t], w, rho_i, rhoj[t], bal_i, balj[t]);
-          const double dw_mean = 0.5 * (dwi + dwj);
-          // Symmetric in (i, j): a sum of commutative terms, times the antisymmetric
-          // r_ij / r.
-          const double s = mj[t] * ((pt_i * dwi + ptj[t] * dwj + visc * dw_mean) * rinv);
-          fx[t] = s * dx[t];
-          fy[t] = s * dy[t];
-          fz[t] = s * dz[t];
-          // v_ij . grad_i Wbar_ij = dWbar/dr * w_ij.
-          heat[t] = mj[t] * visc * dw_mean * w;
-          div[t] = mj[t] / rhoj[t] * w * dwi;
-        }
-        for (std::size_t t = 0; t < n; ++t) {
-          ax -= fx[t];
-          ay -= fy[t];
-          az -= fz[t];
-          entropy_sum += heat[t];
-          div_sum += div[t];
-          v_sig_max = std::max(v_sig_max, vsig[t]);
-        }
-        if constexpr (kRecord)
-          for (std::size_t t = 0; t < n; ++t)
-            if (vsig[t] > sleepers->threshold[js[t]]) raise_to(sleepers->largest[js[t]], vsig[t]);
-        count += static_cast<double>(n);
-      });
+  const auto batch = [&](const std::size_t* js, const double* r2,
+                         std::size_t n) STARDAG_HYDRO_LAMBDA {
+    constexpr std::size_t kN = detail::kPairBatch;
+    double dx[kN], dy[kN], dz[kN], dvx[kN], dvy[kN], dvz[kN];
+    double mj[kN], hj[kN], rhoj[kN], ptj[kN], cj[kN], balj[kN];
+    for (std::size_t t = 0; t < n; ++t) {
+      const std::size_t j = js[t];
+      dx[t] = sep(j, 0);
+      dy[t] = sep(j, 1);
+      dz[t] = sep(j, 2);
+      dvx[t] = vxi - v[3 * j];
+      dvy[t] = vyi - v[3 * j + 1];
+      dvz[t] = vzi - v[3 * j + 2];
+      mj[t] = m[j];
+      hj[t] = h[j];
+      rhoj[t] = rho[j];
+      ptj[t] = pt[j];
+      cj[t] = c[j];
+      balj[t] = bal[j];
+      if constexpr (kBins) min_bin = std::min(min_bin, static_cast<int>(bins[j]));
+    }
+    // The pair terms, branch-free so that the loop vectorises.
+    double fx[kN], fy[kN], fz[kN], heat[kN], vsig[kN], div[kN];
+    for (std::size_t t = 0; t < n; ++t) {
+      const double r = std::sqrt(r2[t]);
+      const double rinv = 1.0 / r;
+      const double dwi = dw_dr(r, hinv_i);
+      const double dwj = dw_dr(r, 1.0 / hj[t]);
+      const double w = (dvx[t] * dx[t] + dvy[t] * dy[t] + dvz[t] * dz[t]) * rinv;
+      vsig[t] = signal_velocity(c_i, cj[t], w);
+      const double visc = viscosity_pi(alpha, c_i, cj[t], w, rho_i, rhoj[t], bal_i, balj[t]);
+      const double dw_mean = 0.5 * (dwi + dwj);
+      // Symmetric in (i, j): a sum of commutative terms, times the antisymmetric
+      // r_ij / r.
+      const double s = mj[t] * ((pt_i * dwi + ptj[t] * dwj + visc * dw_mean) * rinv);
+      fx[t] = s * dx[t];
+      fy[t] = s * dy[t];
+      fz[t] = s * dz[t];
+      // v_ij . grad_i Wbar_ij = dWbar/dr * w_ij.
+      heat[t] = mj[t] * visc * dw_mean * w;
+      div[t] = mj[t] / rhoj[t] * w * dwi;
+    }
+    for (std::size_t t = 0; t < n; ++t) {
+      ax -= fx[t];
+      ay -= fy[t];
+      az -= fz[t];
+      entropy_sum += heat[t];
+      div_sum += div[t];
+      v_sig_max = std::max(v_sig_max, vsig[t]);
+    }
+    if constexpr (kRecord)
+      for (std::size_t t = 0; t < n; ++t)
+        if (vsig[t] > sleepers->threshold[js[t]]) raise_to(sleepers->largest[js[t]], vsig[t]);
+    count += static_cast<double>(n);
+  };
+  // Gather and scatter neighbours; self (and any particle at the very same place, whose
+  // gradient vanishes) is left out.
+  if constexpr (std::is_same_v<Candidates, PackedCandidates>) {
+    const double* packed_h = candidates.smoothing_length();
+    detail::for_each_packed(
+        sep, candidates,
+        [packed_h, hi2](std::size_t s, double r2) STARDAG_HYDRO_LAMBDA {
+          return (r2 < std::max(hi2, packed_h[s] * packed_h[s])) & (r2 > 0.0);
+        },
+        batch);
+  } else {
+    detail::for_each_batch(
+        sep, candidates,
+        [hi](double h_max) STARDAG_HYDRO_LAMBDA {
+          const double reach = std::max(hi, h_max);
+          return reach * reach;
+        },
+        [h, hi2](std::size_t j, double r2)
+            STARDAG_HYDRO_LAMBDA { return (r2 < std::max(hi2, h[j] * h[j])) & (r2 > 0.0); },
+        batch);
+  }
   HydroForce f;
   f.acceleration = {ax, ay, az};
   f.entropy_rate = 0.5 * (params.gamma - 1.0) * entropy_sum / std::pow(rho_i, params.gamma - 1.0);
@@ -134,12 +147,15 @@ STARDAG_HYDRO_INLINE HydroForce dispatch(const ForceParticles& particles, std::s
                                          const SleeperSignals* sleepers = nullptr) {
   const MinimumImage image(box);
   const bool bins = !particles.time_bins.empty();
+  bool periodic = image.periodic;
+  if constexpr (std::is_same_v<Candidates, PackedCandidates>)
+    periodic = periodic && candidates.wraps();
   if (sleepers) {  // the simulation's loop: always with bins
-    return image.periodic
+    return periodic
                ? force_impl<true, true, true>(particles, i, candidates, image, params, sleepers)
                : force_impl<false, true, true>(particles, i, candidates, image, params, sleepers);
   }
-  if (image.periodic)
+  if (periodic)
     return bins ? force_impl<true, true, false>(particles, i, candidates, image, params, nullptr)
                 : force_impl<true, false, false>(particles, i, candidates, image, params, nullptr);
   return bins ? force_impl<false, true, false>(particles, i, candidates, image, params, nullptr)
@@ -166,6 +182,13 @@ HydroForce hydro_force(const ForceParticles& particles, std::size_t i,
 STARDAG_HYDRO_CLONES
 HydroForce hydro_force(const ForceParticles& particles, std::size_t i,
                        const CandidateList& candidates, const std::array<double, 3>& box,
+                       const ForceParams& params, const SleeperSignals* sleepers) {
+  return dispatch(particles, i, candidates, box, params, sleepers);
+}
+
+STARDAG_HYDRO_CLONES
+HydroForce hydro_force(const ForceParticles& particles, std::size_t i,
+                       const PackedCandidates& candidates, const std::array<double, 3>& box,
                        const ForceParams& params, const SleeperSignals* sleepers) {
   return dispatch(particles, i, candidates, box, params, sleepers);
 }

@@ -41,7 +41,12 @@ struct Separation {
         inverse{image.inverse[0], image.inverse[1], image.inverse[2]} {}
 
   STARDAG_HYDRO_INLINE double operator()(std::size_t j, int k) const {
-    const double d = xi[k] - x[3 * j + k];
+    return from(x[3 * j + k], k);
+  }
+
+  // The separation from a candidate at coordinate xj along axis k.
+  STARDAG_HYDRO_INLINE double from(double xj, int k) const {
+    const double d = xi[k] - xj;
     if constexpr (kPeriodic) {
       constexpr double kRound = 0x1.8p52;
       return d - ((d * inverse[k] + kRound) - kRound) * side[k];
@@ -74,6 +79,26 @@ class Batcher {
         r2s_[fill_ + c] = r2;
         index_[fill_ + c] = j;
         flags_[fill_ + c] = keep_(j, r2) ? 1 : 0;
+      }
+      fill_ += count;
+      first += count;
+      if (fill_ == kScan) compact();
+    }
+  }
+
+  // The same over a packed list, keep_ called with the list's slot instead of the index.
+  STARDAG_HYDRO_INLINE void scan(const PackedCandidates& list) {
+    const double *px = list.position(0), *py = list.position(1), *pz = list.position(2);
+    const std::size_t* index = list.index();
+    for (std::size_t first = 0; first < list.size();) {
+      const std::size_t count = std::min(kScan - fill_, list.size() - first);
+      for (std::size_t c = 0; c < count; ++c) {
+        const std::size_t s = first + c;
+        const double dx = sep_.from(px[s], 0), dy = sep_.from(py[s], 1), dz = sep_.from(pz[s], 2);
+        const double r2 = dx * dx + dy * dy + dz * dz;
+        r2s_[fill_ + c] = r2;
+        index_[fill_ + c] = index[s];
+        flags_[fill_ + c] = keep_(s, r2) ? 1 : 0;
       }
       fill_ += count;
       first += count;
@@ -161,6 +186,17 @@ STARDAG_HYDRO_INLINE void for_each_batch(const Separation<kPeriodic>& sep,
     for (std::size_t b = 0; b < boxes; ++b)
       if (in_reach[b]) batcher.scan(candidates[block + b].range);
   }
+  batcher.finish();
+}
+
+// The neighbours of the target of `sep` in a packed list (see PackedCandidates); keep(s, r2)
+// gets the list's slot s, so a loop can read the candidate's packed smoothing length.
+template <bool kPeriodic, typename Keep, typename Batch>
+STARDAG_HYDRO_INLINE void for_each_packed(const Separation<kPeriodic>& sep,
+                                          const PackedCandidates& candidates, Keep&& keep,
+                                          Batch&& batch) {
+  Batcher<kPeriodic, Keep, Batch> batcher(sep, keep, batch);
+  batcher.scan(candidates);
   batcher.finish();
 }
 

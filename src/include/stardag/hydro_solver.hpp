@@ -141,6 +141,14 @@ class HydroSolver {
   // in the same pass.
   template <typename Each>
   void box_chunks(int cell, const ParticleStore& gas, Each&& each);
+  // Packs the particles of `near` that the active targets of `chunk` can reach, tested
+  // against the box of those targets (PackedCandidates). Even for one target this beats
+  // testing the boxes of `near` per target (Sedov 64^3: 21 s against 26 s; Sod n = 96 lattice
+  // 16 s against 21 s), since the packed test vectorises and the packed list is tight.
+  template <typename Active>
+  void pack(const physics::hydro::CandidateCell& chunk, Active&& active, double radius,
+            bool with_reach, std::span<const physics::hydro::CandidateCell> near,
+            const ParticleStore& gas, physics::hydro::PackedCandidates& out) const;
   void ensure_boxes();
   void ensure_reach();
   // The largest h of each chunk of the cell and of the cell.
@@ -261,6 +269,30 @@ void HydroSolver::box_chunks(int cell, const ParticleStore& gas, Each&& each) {
   }
 }
 
+template <typename Active>
+void HydroSolver::pack(const physics::hydro::CandidateCell& chunk, Active&& active, double radius,
+                       bool with_reach, std::span<const physics::hydro::CandidateCell> near,
+                       const ParticleStore& gas, physics::hydro::PackedCandidates& out) const {
+  const auto pos = gas.real(Field::coordinates);
+  constexpr double kHuge = std::numeric_limits<double>::max();
+  std::array<double, 3> lo{kHuge, kHuge, kHuge}, hi{-kHuge, -kHuge, -kHuge};
+  for (std::size_t i = chunk.range.begin; i < chunk.range.end; ++i) {
+    if (!active(i)) continue;
+    for (int k = 0; k < 3; ++k) {
+      lo[k] = std::min(lo[k], pos[3 * i + k]);
+      hi[k] = std::max(hi[k], pos[3 * i + k]);
+    }
+  }
+  std::array<double, 3> centre{}, half_width{};
+  for (int k = 0; k < 3; ++k) {
+    centre[k] = 0.5 * (lo[k] + hi[k]);
+    half_width[k] = 0.5 * (hi[k] - lo[k]);
+  }
+  out.pack(near, centre, half_width, radius, with_reach, pos,
+           with_reach ? gas.real(Field::smoothing_length) : std::span<const double>{},
+           physics::hydro::MinimumImage(box_));
+}
+
 template <typename Lag, typename Active>
 void HydroSolver::predict_cell(int cell, ParticleStore& gas, double drift_dt, Lag&& lag,
                                Active&& active) {
@@ -317,7 +349,7 @@ std::uint64_t HydroSolver::density_cell(int cell, ParticleStore& gas, Active&& a
   if (state.active_gas == 0) return 0;
   ensure_boxes();
   std::vector<physics::hydro::CandidateCell> near;
-  physics::hydro::CandidateList candidates;
+  physics::hydro::PackedCandidates candidates;
   gather(cell, radius, false, near);
   const physics::hydro::DensityParticles particles = density_particles(gas);
   for (const physics::hydro::CandidateCell& chunk : state.chunks) {
@@ -325,7 +357,7 @@ std::uint64_t HydroSolver::density_cell(int cell, ParticleStore& gas, Active&& a
     for (std::size_t i = chunk.range.begin; i < chunk.range.end; ++i)
       if (active(i)) chunk_radius = std::max(chunk_radius, h[i]);
     if (chunk_radius == 0.0) continue;
-    filter(chunk, chunk_radius, false, near, candidates);
+    pack(chunk, active, chunk_radius, false, near, gas, candidates);
     for (std::size_t i = chunk.range.begin; i < chunk.range.end; ++i) {
       if (!active(i)) continue;
       physics::hydro::SmoothingLengthState iteration(h[i]);
@@ -360,7 +392,7 @@ std::uint64_t HydroSolver::force_cell(int cell, ParticleStore& gas, Active&& act
     if (active(i)) radius = std::max(radius, h[i]);
   ensure_reach();
   std::vector<physics::hydro::CandidateCell> near;
-  physics::hydro::CandidateList candidates;
+  physics::hydro::PackedCandidates candidates;
   std::vector<int> chunk_ids;
   gather(cell, radius, true, near, &chunk_ids);
   for (const int chunk : chunk_ids) ensure_force_inputs(chunk, gas);
@@ -386,7 +418,7 @@ std::uint64_t HydroSolver::force_cell(int cell, ParticleStore& gas, Active&& act
     for (std::size_t i = chunk.range.begin; i < chunk.range.end; ++i)
       if (active(i)) chunk_radius = std::max(chunk_radius, h[i]);
     if (chunk_radius == 0.0) continue;
-    filter(chunk, chunk_radius, true, near, candidates);
+    pack(chunk, active, chunk_radius, true, near, gas, candidates);
     for (std::size_t i = chunk.range.begin; i < chunk.range.end; ++i) {
       if (!active(i)) continue;
       const physics::hydro::HydroForce f =

@@ -54,6 +54,9 @@ DensitySums density_sums(const DensityParticles& particles, std::size_t i, doubl
                          std::span<const IndexRange> candidates, const std::array<double, 3>& box);
 DensitySums density_sums(const DensityParticles& particles, std::size_t i, double h,
                          const CandidateList& candidates, const std::array<double, 3>& box);
+// The same over a packed list (PackedCandidates::pack, reach h for i's group).
+DensitySums density_sums(const DensityParticles& particles, std::size_t i, double h,
+                         const PackedCandidates& candidates, const std::array<double, 3>& box);
 // The same, building the list (for tests and occasional callers).
 DensitySums density_sums(const DensityParticles& particles, std::size_t i, double h,
                          std::span<const CandidateCell> candidates,

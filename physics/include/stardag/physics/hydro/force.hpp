@@ -73,6 +73,10 @@ HydroForce hydro_force(const ForceParticles& particles, std::size_t i,
 HydroForce hydro_force(const ForceParticles& particles, std::size_t i,
                        const CandidateList& candidates, const std::array<double, 3>& box,
                        const ForceParams& params, const SleeperSignals* sleepers = nullptr);
+// The same over a packed list (PackedCandidates::pack with the reach of i's group).
+HydroForce hydro_force(const ForceParticles& particles, std::size_t i,
+                       const PackedCandidates& candidates, const std::array<double, 3>& box,
+                       const ForceParams& params, const SleeperSignals* sleepers = nullptr);
 // The same, building the list (for tests and occasional callers).
 HydroForce hydro_force(const ForceParticles& particles, std::size_t i,
                        std::span<const CandidateCell> candidates, const std::array<double, 3>& box,

@@ -70,6 +70,46 @@ class CandidateList {
   std::vector<double> h_max_;
 };
 
+struct MinimumImage;
+
+// The particles of candidate cells that can reach some target of one group (a chunk of
+// targets) by position, each particle tested once against the group's box instead of once per
+// target: in a lattice or a glass a target's candidate cells hold about nine particles per
+// neighbour, the packed list about three. Kept in candidate order as separate arrays (raw
+// positions, smoothing lengths and particle indices) that a target's distance loop reads
+// contiguously. `wraps` is false when no target of the box needs the periodic minimum image
+// with any of them: loops then skip it (the image of a separation under half the box is the
+// separation itself, bit for bit).
+class PackedCandidates {
+ public:
+  // Keeps the particles j of the cells `from` whose gap to the box (centre, half_width) is
+  // under max(radius, h_j) (with_reach: the force loop's gather-and-scatter reach) or radius,
+  // with a margin far above rounding so that no neighbour of a target in the box is lost.
+  // Cells out of reach by their boxes are skipped whole, those wholly within it kept whole.
+  void pack(std::span<const CandidateCell> from, const std::array<double, 3>& centre,
+            const std::array<double, 3>& half_width, double radius, bool with_reach,
+            std::span<const double> positions, std::span<const double> smoothing_lengths,
+            const MinimumImage& image);
+  std::size_t size() const { return size_; }
+  bool wraps() const { return wraps_; }
+  const double* position(int k) const { return position_[k].data(); }
+  const double* smoothing_length() const { return h_.data(); }
+  const std::size_t* index() const { return index_.data(); }
+
+ private:
+  template <bool kPeriodic, bool kWithReach>
+  void pack_impl(std::span<const CandidateCell> from, const std::array<double, 3>& centre,
+                 const std::array<double, 3>& half_width, double radius, const double* x,
+                 const double* h, const MinimumImage& image);
+
+  // Storage only grows (a list is reused for every chunk of a task); size_ is what is used.
+  std::array<std::vector<double>, 3> position_;
+  std::vector<double> h_;
+  std::vector<std::size_t> index_;
+  std::size_t size_ = 0;
+  bool wraps_ = false;
+};
+
 // Minimum image in a box with sides `box` (all positive: periodic; all zero: open, as in
 // physics::drift). Positions must lie in [0, box) on each axis, and smoothing lengths must
 // stay below half the shortest side, so that a neighbour has one image.

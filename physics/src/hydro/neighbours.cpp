@@ -1,0 +1,126 @@
+#include "stardag/physics/hydro/neighbours.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+
+#include "pair_loop.hpp"
+#include "stardag/physics/hydro/kernel.hpp"
+
+namespace stardag::physics::hydro {
+
+template <bool kPeriodic, bool kWithReach>
+STARDAG_HYDRO_INLINE void PackedCandidates::pack_impl(std::span<const CandidateCell> from,
+                                                      const std::array<double, 3>& centre,
+                                                      const std::array<double, 3>& half_width,
+                                                      double radius, const double* x,
+                                                      const double* h, const MinimumImage& image) {
+  // The box's centre and half widths are rounded, and so are the gaps: a relative margin
+  // of 1e-9 on the squared reach keeps every particle a target of the box could reach.
+  // (Keeping too many costs only a distance test in each target's loop.)
+  constexpr double kMargin = 1.0 + 1e-9;
+  const double radius2 = radius * radius * kMargin;
+  // A target in the box is at most half_width farther than the centre: a separation under
+  // 0.49 of the side is its own image.
+  double unwrapped[3];
+  for (int k = 0; k < 3; ++k) unwrapped[k] = 0.49 * image.side[k] - half_width[k];
+  const auto separation = [&](double d, int k) STARDAG_HYDRO_LAMBDA {
+    if constexpr (kPeriodic) return image.wrap(d, k);
+    return d;
+  };
+  double *px = position_[0].data(), *py = position_[1].data(), *pz = position_[2].data();
+  double* ph = h_.data();
+  std::size_t* index = index_.data();
+  std::size_t n = 0;
+  bool wraps = false;
+  constexpr std::size_t kMaxRange = 64;
+  alignas(64) std::uint64_t keep[kMaxRange];
+  for (const CandidateCell& cell : from) {
+    const IndexRange range = cell.range;
+    // Skipped when the boxes are farther apart than the reach; kept whole when the cell's box
+    // lies wholly within `radius` of the target box.
+    double near2 = 0.0, far2 = 0.0;
+    bool cell_far = false;
+    for (int k = 0; k < 3; ++k) {
+      const double d = centre[k] - cell.centre[k];
+      if constexpr (kPeriodic)
+        cell_far = cell_far || std::abs(d) + cell.half_width[k] >= unwrapped[k];
+      const double distance = std::abs(separation(d, k));
+      const double gap = positive_part(distance - cell.half_width[k] - half_width[k]);
+      const double out = positive_part(distance + cell.half_width[k] - half_width[k]);
+      near2 += gap * gap;
+      far2 += out * out;
+    }
+    const double cell_reach = kWithReach ? std::max(radius, cell.h_max) : radius;
+    if (!(near2 < cell_reach * cell_reach * kMargin)) continue;
+    const bool whole = far2 < radius * radius || range.size() > kMaxRange;
+    if (!whole) {
+      // Branch-free over the cell's particles, an axis at a time (vectorised), then
+      // compacted.
+      const std::size_t count = range.size();
+      const double* xs = x + 3 * range.begin;
+      alignas(64) double gap2[kMaxRange];
+      for (std::size_t c = 0; c < count; ++c) gap2[c] = 0.0;
+      for (int k = 0; k < 3; ++k) {
+        const double ck = centre[k], wk = half_width[k];
+        for (std::size_t c = 0; c < count; ++c) {
+          const double gap = positive_part(std::abs(separation(ck - xs[3 * c + k], k)) - wk);
+          gap2[c] += gap * gap;
+        }
+      }
+      for (std::size_t c = 0; c < count; ++c) {
+        double reach2 = radius2;
+        if constexpr (kWithReach) {
+          const double hj = h[range.begin + c];
+          reach2 = std::max(radius2, hj * hj * kMargin);
+        }
+        keep[c] = gap2[c] < reach2 ? 1 : 0;
+      }
+    }
+    std::size_t kept = 0;
+    for (std::size_t c = 0; c < range.size(); ++c) {
+      const std::size_t j = range.begin + c;
+      px[n] = x[3 * j];
+      py[n] = x[3 * j + 1];
+      pz[n] = x[3 * j + 2];
+      if constexpr (kWithReach) ph[n] = h[j];
+      index[n] = j;
+      const std::size_t in = whole ? 1 : keep[c];
+      n += in;
+      kept += in;
+    }
+    wraps = wraps || (cell_far && kept > 0);
+  }
+  size_ = n;
+  wraps_ = wraps;
+}
+
+STARDAG_HYDRO_CLONES
+void PackedCandidates::pack(std::span<const CandidateCell> from,
+                            const std::array<double, 3>& centre,
+                            const std::array<double, 3>& half_width, double radius, bool with_reach,
+                            std::span<const double> positions,
+                            std::span<const double> smoothing_lengths, const MinimumImage& image) {
+  std::size_t total = 0;
+  for (const CandidateCell& cell : from) total += cell.range.size();  // an upper bound
+  if (index_.size() < total) {
+    for (auto& p : position_) p.resize(total);
+    h_.resize(total);
+    index_.resize(total);
+  }
+  const double* x = positions.data();
+  const double* h = smoothing_lengths.data();
+  if (image.periodic) {
+    if (with_reach)
+      pack_impl<true, true>(from, centre, half_width, radius, x, h, image);
+    else
+      pack_impl<true, false>(from, centre, half_width, radius, x, h, image);
+  } else {
+    if (with_reach)
+      pack_impl<false, true>(from, centre, half_width, radius, x, h, image);
+    else
+      pack_impl<false, false>(from, centre, half_width, radius, x, h, image);
+  }
+}
+
+}  // namespace stardag::physics::hydro
