@@ -210,9 +210,8 @@ double reach2(double radius, double h_max, bool with_reach) {
 
 }  // namespace
 
-void HydroSolver::gather(int cell, double radius, bool with_reach,
-                         std::vector<hydro::CandidateCell>& out, std::vector<int>* chunk_ids,
-                         bool only_changed) const {
+void HydroSolver::gather(int cell, double radius, bool with_reach, hydro::CandidateList& out,
+                         std::vector<int>* chunk_ids, bool only_changed) const {
   out.clear();
   if (chunk_ids) chunk_ids->clear();
   const CellState& self = cell_state_[cell];
@@ -249,11 +248,10 @@ void HydroSolver::gather(int cell, double radius, bool with_reach,
 }
 
 void HydroSolver::filter(const hydro::CandidateCell& target, double radius, bool with_reach,
-                         const std::vector<hydro::CandidateCell>& from,
-                         hydro::CandidateList& out) const {
+                         const hydro::CandidateList& from, hydro::CandidateList& out) const {
   out.clear();
   const hydro::MinimumImage image(box_);
-  for (const hydro::CandidateCell& chunk : from)
+  for (const hydro::CandidateCell& chunk : from.cells())
     if (box_gap2(chunk, target.centre, target.half_width, image) <
         reach2(radius, chunk.h_max, with_reach))
       out.push_back(chunk);
@@ -337,7 +335,7 @@ std::uint64_t HydroSolver::ghost_cell(int cell, ParticleStore& gas, bool initial
     // Candidates in two stages, as in density: the cell's (`near`, within `gathered`), then
     // those packed for the pending particles of a chunk (within `covered`); the pending come
     // in chunk order, so a chunk's list serves all of its particles.
-    std::vector<hydro::CandidateCell> near;
+    hydro::CandidateList near;
     hydro::PackedCandidates candidates;
     double gathered = 0.0, covered = 0.0;
     std::size_t chunk = state.chunks.size();  // the chunk `candidates` was made for
@@ -441,14 +439,14 @@ std::uint64_t HydroSolver::limiter_cell(int cell, const ParticleStore& gas,
     ++checked;
   }
   ensure_changed();
-  std::vector<hydro::CandidateCell> changed;
+  hydro::CandidateList changed;
   hydro::CandidateList candidates;
   std::vector<int> ids;
   gather(cell, state.h_max, true, changed, &ids, true);
   if (changed.empty()) return checked;
   // Active copies of another rank's gas had their force loops there: their signals to this
   // rank's sleepers are measured here, against those chunks only.
-  std::vector<hydro::CandidateCell> foreign;
+  hydro::CandidateList foreign;
   if (signal_wake_ups_)
     for (std::size_t k = 0; k < ids.size(); ++k)
       if (foreign_chunk_[ids[k]]) foreign.push_back(changed[k]);

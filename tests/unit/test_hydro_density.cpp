@@ -268,7 +268,8 @@ TEST(HydroDensity, PackedCandidatesGiveTheSameSums) {
       const testing::GroupBox box = testing::group_box(gas, first, last);
       const double radius = box.h_max;
       PackedCandidates packed;
-      packed.pack(cells, box.centre, box.half_width, radius, false, gas.pos, {}, image);
+      packed.pack(CandidateList(cells), box.centre, box.half_width, radius, false, gas.pos, {},
+                  image);
       if (packed.size() < gas.size()) ++fewer;
       for (std::size_t i = first; i < last; ++i) {
         const DensitySums a = density_sums(gas.density_view(), i, gas.h[i], cells, gas.box);

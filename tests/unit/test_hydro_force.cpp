@@ -210,7 +210,8 @@ TEST(HydroForce, PackedCandidatesGiveTheSameForces) {
     const testing::GroupBox box = testing::group_box(gas, first, last);
     const double radius = box.h_max;
     PackedCandidates packed;
-    packed.pack(cells, box.centre, box.half_width, radius, true, gas.pos, gas.h, image);
+    packed.pack(CandidateList(cells), box.centre, box.half_width, radius, true, gas.pos, gas.h,
+                image);
     if (packed.size() < gas.size()) ++pruned;
     for (std::size_t i = first; i < last; ++i) {
       const HydroForce a = hydro_force(gas.force_view(), i, cells, gas.box, {1.0, kGamma});

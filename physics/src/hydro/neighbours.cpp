@@ -10,7 +10,7 @@
 namespace stardag::physics::hydro {
 
 template <bool kPeriodic, bool kWithReach>
-STARDAG_HYDRO_INLINE void PackedCandidates::pack_impl(std::span<const CandidateCell> from,
+STARDAG_HYDRO_INLINE void PackedCandidates::pack_impl(const CandidateList& from,
                                                       const std::array<double, 3>& centre,
                                                       const std::array<double, 3>& half_width,
                                                       double radius, const double* x,
@@ -35,69 +35,86 @@ STARDAG_HYDRO_INLINE void PackedCandidates::pack_impl(std::span<const CandidateC
   bool wraps = false;
   constexpr std::size_t kMaxRange = 64;
   alignas(64) std::uint64_t keep[kMaxRange];
-  for (const CandidateCell& cell : from) {
-    const IndexRange range = cell.range;
-    // Skipped when the boxes are farther apart than the reach; kept whole when the cell's box
-    // lies wholly within `radius` of the target box.
-    double near2 = 0.0, far2 = 0.0;
-    bool cell_far = false;
-    for (int k = 0; k < 3; ++k) {
-      const double d = centre[k] - cell.centre[k];
-      if constexpr (kPeriodic)
-        cell_far = cell_far || std::abs(d) + cell.half_width[k] >= unwrapped[k];
-      const double distance = std::abs(separation(d, k));
-      const double gap = positive_part(distance - cell.half_width[k] - half_width[k]);
-      const double out = positive_part(distance + cell.half_width[k] - half_width[k]);
-      near2 += gap * gap;
-      far2 += out * out;
-    }
-    const double cell_reach = kWithReach ? std::max(radius, cell.h_max) : radius;
-    if (!(near2 < cell_reach * cell_reach * kMargin)) continue;
-    const bool whole = far2 < radius * radius || range.size() > kMaxRange;
-    if (!whole) {
-      // Branch-free over the cell's particles, an axis at a time (vectorised), then
-      // compacted.
-      const std::size_t count = range.size();
-      const double* xs = x + 3 * range.begin;
-      alignas(64) double gap2[kMaxRange];
-      for (std::size_t c = 0; c < count; ++c) gap2[c] = 0.0;
+  // The cells' boxes a block at a time, in a branch-free loop over the list's arrays
+  // (vectorised): skipped when the boxes are farther apart than the reach, kept whole when
+  // the cell's box lies wholly within `radius` of the target box, and whether a pair might
+  // need the periodic image.
+  constexpr std::size_t kBlock = 64;
+  constexpr std::uint64_t kInReach = 1, kWhole = 2, kFar = 4;
+  alignas(64) std::uint64_t verdict[kBlock];
+  const double *cx = from.centre(0), *cy = from.centre(1), *cz = from.centre(2);
+  const double *wx = from.half_width(0), *wy = from.half_width(1), *wz = from.half_width(2);
+  const double* h_max = from.h_max();
+  const double whole2 = radius * radius;
+  for (std::size_t block = 0; block < from.size(); block += kBlock) {
+    const std::size_t cells = std::min(kBlock, from.size() - block);
+    for (std::size_t b = 0; b < cells; ++b) {
+      const std::size_t c = block + b;
+      const double d[3] = {centre[0] - cx[c], centre[1] - cy[c], centre[2] - cz[c]};
+      const double w[3] = {wx[c], wy[c], wz[c]};
+      double near2 = 0.0, far2 = 0.0;
+      bool far = false;
       for (int k = 0; k < 3; ++k) {
-        const double ck = centre[k], wk = half_width[k];
+        if constexpr (kPeriodic) far = far | (std::abs(d[k]) + w[k] >= unwrapped[k]);
+        const double distance = std::abs(separation(d[k], k));
+        const double gap = positive_part(distance - w[k] - half_width[k]);
+        const double out = positive_part(distance + w[k] - half_width[k]);
+        near2 += gap * gap;
+        far2 += out * out;
+      }
+      double reach2 = radius2;
+      if constexpr (kWithReach) reach2 = std::max(radius2, h_max[c] * h_max[c] * kMargin);
+      verdict[b] =
+          (near2 < reach2 ? kInReach : 0) | (far2 < whole2 ? kWhole : 0) | (far ? kFar : 0);
+    }
+    for (std::size_t b = 0; b < cells; ++b) {
+      if (!(verdict[b] & kInReach)) continue;
+      const IndexRange range = from[block + b].range;
+      const bool whole = (verdict[b] & kWhole) || range.size() > kMaxRange;
+      if (!whole) {
+        // Branch-free over the cell's particles, an axis at a time (vectorised), then
+        // compacted.
+        const std::size_t count = range.size();
+        const double* xs = x + 3 * range.begin;
+        alignas(64) double gap2[kMaxRange];
+        for (std::size_t c = 0; c < count; ++c) gap2[c] = 0.0;
+        for (int k = 0; k < 3; ++k) {
+          const double ck = centre[k], wk = half_width[k];
+          for (std::size_t c = 0; c < count; ++c) {
+            const double gap = positive_part(std::abs(separation(ck - xs[3 * c + k], k)) - wk);
+            gap2[c] += gap * gap;
+          }
+        }
         for (std::size_t c = 0; c < count; ++c) {
-          const double gap = positive_part(std::abs(separation(ck - xs[3 * c + k], k)) - wk);
-          gap2[c] += gap * gap;
+          double reach2 = radius2;
+          if constexpr (kWithReach) {
+            const double hj = h[range.begin + c];
+            reach2 = std::max(radius2, hj * hj * kMargin);
+          }
+          keep[c] = gap2[c] < reach2 ? 1 : 0;
         }
       }
-      for (std::size_t c = 0; c < count; ++c) {
-        double reach2 = radius2;
-        if constexpr (kWithReach) {
-          const double hj = h[range.begin + c];
-          reach2 = std::max(radius2, hj * hj * kMargin);
-        }
-        keep[c] = gap2[c] < reach2 ? 1 : 0;
+      std::size_t kept = 0;
+      for (std::size_t c = 0; c < range.size(); ++c) {
+        const std::size_t j = range.begin + c;
+        px[n] = x[3 * j];
+        py[n] = x[3 * j + 1];
+        pz[n] = x[3 * j + 2];
+        if constexpr (kWithReach) ph[n] = h[j];
+        index[n] = j;
+        const std::size_t in = whole ? 1 : keep[c];
+        n += in;
+        kept += in;
       }
+      wraps = wraps || ((verdict[b] & kFar) && kept > 0);
     }
-    std::size_t kept = 0;
-    for (std::size_t c = 0; c < range.size(); ++c) {
-      const std::size_t j = range.begin + c;
-      px[n] = x[3 * j];
-      py[n] = x[3 * j + 1];
-      pz[n] = x[3 * j + 2];
-      if constexpr (kWithReach) ph[n] = h[j];
-      index[n] = j;
-      const std::size_t in = whole ? 1 : keep[c];
-      n += in;
-      kept += in;
-    }
-    wraps = wraps || (cell_far && kept > 0);
   }
   size_ = n;
   wraps_ = wraps;
 }
 
 STARDAG_HYDRO_CLONES
-void PackedCandidates::pack(std::span<const CandidateCell> from,
-                            const std::array<double, 3>& centre,
+void PackedCandidates::pack(const CandidateList& from, const std::array<double, 3>& centre,
                             const std::array<double, 3>& half_width, double radius, bool with_reach,
                             std::span<const double> positions,
                             std::span<const double> smoothing_lengths, const MinimumImage& image) {

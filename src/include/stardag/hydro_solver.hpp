@@ -147,8 +147,8 @@ class HydroSolver {
   // 16 s against 21 s), since the packed test vectorises and the packed list is tight.
   template <typename Active>
   void pack(const physics::hydro::CandidateCell& chunk, Active&& active, double radius,
-            bool with_reach, std::span<const physics::hydro::CandidateCell> near,
-            const ParticleStore& gas, physics::hydro::PackedCandidates& out) const;
+            bool with_reach, const physics::hydro::CandidateList& near, const ParticleStore& gas,
+            physics::hydro::PackedCandidates& out) const;
   void ensure_boxes();
   void ensure_reach();
   // The largest h of each chunk of the cell and of the cell.
@@ -164,8 +164,7 @@ class HydroSolver {
   // The chunks of the cells with gas that come within max(radius, their h_max if
   // `with_reach`) of the box of `cell`: the candidates of the SPH loops (their global chunk
   // numbers in `chunk_ids`; with `only_changed`, only chunks whose bins changed this step).
-  void gather(int cell, double radius, bool with_reach,
-              std::vector<physics::hydro::CandidateCell>& out,
+  void gather(int cell, double radius, bool with_reach, physics::hydro::CandidateList& out,
               std::vector<int>* chunk_ids = nullptr, bool only_changed = false) const;
   // The pressures, sound speeds and Balsara factors of a chunk (global chunk number), made
   // by whichever force task first needs them this step: a pure function of the chunk's final
@@ -174,8 +173,7 @@ class HydroSolver {
   void ensure_force_inputs(int chunk, const ParticleStore& gas);
   // Those of `from` within reach of the box of `target` (a chunk of targets).
   void filter(const physics::hydro::CandidateCell& target, double radius, bool with_reach,
-              const std::vector<physics::hydro::CandidateCell>& from,
-              physics::hydro::CandidateList& out) const;
+              const physics::hydro::CandidateList& from, physics::hydro::CandidateList& out) const;
   physics::hydro::DensityParticles density_particles(const ParticleStore& gas) const;
   void store_density(ParticleStore& gas, std::size_t i, double h,
                      const physics::hydro::DensitySums& sums) const;
@@ -271,7 +269,7 @@ void HydroSolver::box_chunks(int cell, const ParticleStore& gas, Each&& each) {
 
 template <typename Active>
 void HydroSolver::pack(const physics::hydro::CandidateCell& chunk, Active&& active, double radius,
-                       bool with_reach, std::span<const physics::hydro::CandidateCell> near,
+                       bool with_reach, const physics::hydro::CandidateList& near,
                        const ParticleStore& gas, physics::hydro::PackedCandidates& out) const {
   const auto pos = gas.real(Field::coordinates);
   constexpr double kHuge = std::numeric_limits<double>::max();
@@ -348,7 +346,7 @@ std::uint64_t HydroSolver::density_cell(int cell, ParticleStore& gas, Active&& a
     }
   if (state.active_gas == 0) return 0;
   ensure_boxes();
-  std::vector<physics::hydro::CandidateCell> near;
+  physics::hydro::CandidateList near;
   physics::hydro::PackedCandidates candidates;
   gather(cell, radius, false, near);
   const physics::hydro::DensityParticles particles = density_particles(gas);
@@ -391,7 +389,7 @@ std::uint64_t HydroSolver::force_cell(int cell, ParticleStore& gas, Active&& act
   for (std::size_t i = range.begin; i < range.end; ++i)
     if (active(i)) radius = std::max(radius, h[i]);
   ensure_reach();
-  std::vector<physics::hydro::CandidateCell> near;
+  physics::hydro::CandidateList near;
   physics::hydro::PackedCandidates candidates;
   std::vector<int> chunk_ids;
   gather(cell, radius, true, near, &chunk_ids);

@@ -86,7 +86,7 @@ class PackedCandidates {
   // under max(radius, h_j) (with_reach: the force loop's gather-and-scatter reach) or radius,
   // with a margin far above rounding so that no neighbour of a target in the box is lost.
   // Cells out of reach by their boxes are skipped whole, those wholly within it kept whole.
-  void pack(std::span<const CandidateCell> from, const std::array<double, 3>& centre,
+  void pack(const CandidateList& from, const std::array<double, 3>& centre,
             const std::array<double, 3>& half_width, double radius, bool with_reach,
             std::span<const double> positions, std::span<const double> smoothing_lengths,
             const MinimumImage& image);
@@ -98,7 +98,7 @@ class PackedCandidates {
 
  private:
   template <bool kPeriodic, bool kWithReach>
-  void pack_impl(std::span<const CandidateCell> from, const std::array<double, 3>& centre,
+  void pack_impl(const CandidateList& from, const std::array<double, 3>& centre,
                  const std::array<double, 3>& half_width, double radius, const double* x,
                  const double* h, const MinimumImage& image);
 
