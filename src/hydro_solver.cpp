@@ -440,7 +440,7 @@ std::uint64_t HydroSolver::limiter_cell(int cell, const ParticleStore& gas,
   }
   ensure_changed();
   hydro::CandidateList changed;
-  hydro::CandidateList candidates;
+  hydro::PackedCandidates packed;
   std::vector<int> ids;
   gather(cell, state.h_max, true, changed, &ids, true);
   if (changed.empty()) return checked;
@@ -485,6 +485,8 @@ std::uint64_t HydroSolver::limiter_cell(int cell, const ParticleStore& gas,
     return lowest;
   };
   hydro::CandidateList foreign_candidates;
+  const auto positions = gas.real(Field::coordinates);
+  const hydro::MinimumImage image(box_);
   for (std::size_t k = 0; k < state.chunks.size(); ++k) {
     const hydro::CandidateCell& chunk = state.chunks[k];
     bool any = false;
@@ -492,11 +494,13 @@ std::uint64_t HydroSolver::limiter_cell(int cell, const ParticleStore& gas,
       any = limited(bins[i], lowest_for(i, lowest_changed)) ||
             (by_signal && begins[i] != now_ && bins[i] > lowest_changed);
     if (!any) continue;
-    filter(chunk, chunk.h_max, true, changed, candidates);
-    if (candidates.empty()) continue;
-    // The lowest bin among the changed chunks that can reach this one: most sleeping chunks
-    // near fast gas are in reach of none of its faster chunks, and need no particle loop.
-    const std::int64_t lowest_near = lowest_bin_of(candidates);
+    // The particles of the changed chunks that can be a neighbour of any particle here
+    // (within max(h_j, the chunk's h_max) of its box), and their lowest bin, which bounds each
+    // particle's smallest neighbour bin from below: most sleeping chunks near fast gas are in
+    // reach of none of its faster particles, and need no particle loop.
+    packed.pack(changed, chunk.centre, chunk.half_width, chunk.h_max, true, positions, h, image);
+    if (packed.size() == 0) continue;
+    const std::int64_t lowest_near = hydro::lowest_packed_bin(particles, packed);
     std::int64_t lowest_foreign = std::numeric_limits<std::int64_t>::max();
     if (by_signal) {
       filter(chunk, chunk.h_max, true, foreign, foreign_candidates);
@@ -507,17 +511,12 @@ std::uint64_t HydroSolver::limiter_cell(int cell, const ParticleStore& gas,
       needed = (begins[i] != now_ && bins[i] > lowest_foreign) ||
                limited(bins[i], lowest_for(i, lowest_near));
     if (!needed) continue;
-    // Bounds over the candidates that can be a neighbour of any particle here (within
-    // max(h_j, the chunk's h_max) of its box), in one branch-free pass: their smallest bin,
-    // which bounds each particle's smallest neighbour bin from below, and (over the foreign
-    // candidates) the largest c_j + 3 |v_j - v_ref| (v_ref the chunk's mean velocity). A
-    // pair's signal velocity is at most c_i + c_j + 3 |v_i - v_j| <= c_i + 3 |v_i - v_ref| +
-    // c_j + 3 |v_j - v_ref|, so a particle whose Courant bin at that bound is no shorter than
-    // its own cannot be woken by the signal. Both prune without changing a result.
+    // Over the foreign candidates, the largest c_j + 3 |v_j - v_ref| (v_ref the chunk's mean
+    // velocity). A pair's signal velocity is at most c_i + c_j + 3 |v_i - v_j| <= c_i + 3 |v_i -
+    // v_ref| + c_j + 3 |v_j - v_ref|, so a particle whose Courant bin at that bound is no
+    // shorter than its own cannot be woken by the signal. Like the lowest bin, it prunes
+    // without changing a result.
     std::array<double, 3> v_ref{};
-    const hydro::ChunkBounds bounds = hydro::chunk_neighbour_bounds(
-        particles, candidates, chunk.centre, chunk.half_width, chunk.h_max, v_ref, false, box_);
-    const std::int64_t lowest_box = bounds.lowest_bin;
     double far_signal = 0.0;
     if (lowest_foreign != std::numeric_limits<std::int64_t>::max()) {
       for (std::size_t i = chunk.range.begin; i < chunk.range.end; ++i)
@@ -547,8 +546,8 @@ std::uint64_t HydroSolver::limiter_cell(int cell, const ParticleStore& gas,
           wake_to(i, courant_bin(i, signal.max_signal_velocity));
         ++checked;
       }
-      if (!limited(bins[i], lowest_for(i, lowest_box))) continue;
-      int lowest = hydro::min_neighbour_bin(particles, i, candidates, box_);
+      if (!limited(bins[i], lowest_for(i, lowest_near))) continue;
+      int lowest = hydro::min_neighbour_bin(particles, i, packed, box_);
       if (begins[i] == now_) lowest = std::min<int>(lowest, force_min_bins_[i]);
       wake_to(i, hydro::limit_time_bin(static_cast<int>(bins[i]), lowest, margin));
       ++checked;

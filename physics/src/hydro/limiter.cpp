@@ -36,6 +36,28 @@ STARDAG_HYDRO_INLINE void for_each_neighbour_batch(const LimiterParticles& p, st
 }
 
 template <bool kPeriodic>
+STARDAG_HYDRO_INLINE int packed_min_bin_impl(const LimiterParticles& p, std::size_t i,
+                                             const PackedCandidates& candidates,
+                                             const MinimumImage& image) {
+  const double* x = p.positions.data();
+  const double* packed_h = candidates.smoothing_length();
+  const std::int64_t* bins = p.time_bins.data();
+  const double target[3] = {x[3 * i], x[3 * i + 1], x[3 * i + 2]};
+  const double hi = p.smoothing_lengths[i], hi2 = hi * hi;
+  const detail::Separation<kPeriodic> sep(x, target, image);
+  std::int64_t lowest = kNoNeighbourBin;
+  detail::for_each_packed(
+      sep, candidates,
+      [packed_h, hi2](std::size_t s, double r2) STARDAG_HYDRO_LAMBDA {
+        return (r2 < std::max(hi2, packed_h[s] * packed_h[s])) & (r2 > 0.0);
+      },
+      [&](const std::size_t* js, const double*, std::size_t n) STARDAG_HYDRO_LAMBDA {
+        for (std::size_t t = 0; t < n; ++t) lowest = std::min(lowest, bins[js[t]]);
+      });
+  return static_cast<int>(lowest);
+}
+
+template <bool kPeriodic>
 STARDAG_HYDRO_INLINE int min_bin_impl(const LimiterParticles& p, std::size_t i,
                                       const CandidateList& candidates, const MinimumImage& image) {
   const std::int64_t* bins = p.time_bins.data();
@@ -159,6 +181,24 @@ int min_neighbour_bin(const LimiterParticles& particles, std::size_t i,
   const MinimumImage image(box);
   return image.periodic ? min_bin_impl<true>(particles, i, candidates, image)
                         : min_bin_impl<false>(particles, i, candidates, image);
+}
+
+STARDAG_HYDRO_CLONES
+int min_neighbour_bin(const LimiterParticles& particles, std::size_t i,
+                      const PackedCandidates& candidates, const std::array<double, 3>& box) {
+  const MinimumImage image(box);
+  return image.periodic && candidates.wraps()
+             ? packed_min_bin_impl<true>(particles, i, candidates, image)
+             : packed_min_bin_impl<false>(particles, i, candidates, image);
+}
+
+std::int64_t lowest_packed_bin(const LimiterParticles& particles,
+                               const PackedCandidates& candidates) {
+  std::int64_t lowest = std::numeric_limits<std::int64_t>::max();
+  const std::size_t* index = candidates.index();
+  for (std::size_t s = 0; s < candidates.size(); ++s)
+    lowest = std::min(lowest, particles.time_bins[index[s]]);
+  return lowest;
 }
 
 NeighbourSignal neighbour_signal(const LimiterParticles& particles, std::size_t i,

@@ -32,6 +32,14 @@ struct NeighbourSignal {
 // when there is none. Cells farther from i than max(h_i, cell.h_max) are skipped.
 int min_neighbour_bin(const LimiterParticles& particles, std::size_t i,
                       const CandidateList& candidates, const std::array<double, 3>& box);
+// The same over a packed list (PackedCandidates::pack with the force loop's reach for a
+// group holding i), which also bounds the group: see lowest_packed_bin.
+int min_neighbour_bin(const LimiterParticles& particles, std::size_t i,
+                      const PackedCandidates& candidates, const std::array<double, 3>& box);
+// The smallest time bin in a packed list: a lower bound of min_neighbour_bin for every
+// particle of the group it was packed for (std::int64_t maximum if the list is empty).
+std::int64_t lowest_packed_bin(const LimiterParticles& particles,
+                               const PackedCandidates& candidates);
 
 // The same neighbours' smallest bin and largest signal velocity with i (at least 2 c_i).
 NeighbourSignal neighbour_signal(const LimiterParticles& particles, std::size_t i,
