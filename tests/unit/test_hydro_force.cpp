@@ -278,6 +278,34 @@ TEST(HydroLimiter, NeighbourSignalIsWhatTheForceLoopFinds) {
   EXPECT_GT(approaching, 400u);  // random velocities: most have an approaching neighbour
 }
 
+// Over a list packed for a group of 8 with the force loop's reach, the limiter finds each
+// one's smallest neighbour bin as over the cells, and the list's lowest bin bounds them all.
+TEST(HydroLimiter, PackedListsGiveTheSmallestNeighbourBin) {
+  Gas gas;
+  const std::vector<CandidateCell> cells = periodic_cloud(gas, 34);
+  std::vector<std::int64_t> bins(gas.size());
+  for (std::size_t i = 0; i < gas.size(); ++i)
+    bins[i] = 3 + static_cast<std::int64_t>((i * 7919) % 11);
+  const LimiterParticles particles{gas.pos, gas.h, bins, gas.vel, gas.c};
+  const CandidateList list(cells);
+  std::size_t above_bound = 0;
+  for (std::size_t first = 0; first < gas.size(); first += 8) {
+    const std::size_t last = std::min(first + 8, gas.size());
+    const testing::GroupBox box = testing::group_box(gas, first, last);
+    PackedCandidates packed;
+    packed.pack(list, box.centre, box.half_width, box.h_max, true, gas.pos, gas.h,
+                MinimumImage(gas.box));
+    const std::int64_t bound = lowest_packed_bin(particles, packed);
+    for (std::size_t i = first; i < last; ++i) {
+      const int lowest = min_neighbour_bin(particles, i, list, gas.box);
+      ASSERT_EQ(min_neighbour_bin(particles, i, packed, gas.box), lowest) << i;
+      ASSERT_LE(bound, lowest) << i;
+      above_bound += lowest > bound;
+    }
+  }
+  EXPECT_GT(above_bound, 0u);  // a bound, not each particle's value
+}
+
 // The force loops of active particles tell each sleeping neighbour the largest signal
 // velocity of their pairs above its threshold (the signal wake-up's input): a direct double
 // loop over the (active, sleeping) pairs within max(h_i, h_j) finds the same; the active, the
