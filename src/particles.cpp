@@ -140,6 +140,33 @@ void ParticleStore::select(std::span<const std::size_t> order) {
   size_ = n;
 }
 
+ParticleStore ParticleStore::output_copy(std::span<const std::size_t> order) const {
+  ParticleStore out(species_);
+  const std::size_t n = order.size();
+  out.size_ = n;
+  out.ids_.resize(n);
+  for (std::size_t j = 0; j < n; ++j) out.ids_[j] = ids_[order[j]];
+  for (const FieldInfo& info : kFieldTable) {
+    if (!has(info.field) || info.output == OutputRule::never || info.type == ValueType::id)
+      continue;
+    const int c = info.components;
+    if (info.type == ValueType::integer) {
+      auto& column = out.integer_[index(info.field)];
+      column.resize(static_cast<std::size_t>(c) * n);
+      const auto& from = integer_[index(info.field)];
+      for (std::size_t j = 0; j < n; ++j)
+        for (int k = 0; k < c; ++k) column[c * j + k] = from[c * order[j] + k];
+    } else {
+      auto& column = out.real_[index(info.field)];
+      column.resize(static_cast<std::size_t>(c) * n);
+      const auto& from = real_[index(info.field)];
+      for (std::size_t j = 0; j < n; ++j)
+        for (int k = 0; k < c; ++k) column[c * j + k] = from[c * order[j] + k];
+    }
+  }
+  return out;
+}
+
 void ParticleStore::append(const ParticleStore& other) {
   assert(other.species_ == species_);
   ids_.insert(ids_.end(), other.ids_.begin(), other.ids_.end());

@@ -981,28 +981,34 @@ void Simulation::copy_first_forces(Snapshot& first) const {
 }
 
 Snapshot Simulation::snapshot_now() const {
-  Snapshot out = state_;
-  if (copies_ > 0)  // only this rank's particles, not the copies of others'
-    for (Species s : kAllSpecies) out.particles[s].select(own_particles(s));
-  out.header.time = timeline_.time(now_);
+  Snapshot out;
+  out.header = state_.header;
   const double t = timeline_.time(now_);
-  if (hydro_) {  // Acceleration is the total: gravity plus SPH
-    ParticleStore& gas = out.particles[Species::gas];
-    auto acc = gas.real(Field::acceleration);
-    const auto sph = gas.real(Field::hydro_acceleration);
-    for (std::size_t k = 0; k < acc.size(); ++k) acc[k] += sph[k];
-  }
-  for (ParticleStore& store : out.particles.stores) {
-    auto vel = store.real(Field::velocities);
-    const auto acc = store.real(Field::acceleration);
-    auto step = store.real(Field::time_step);
-    for (std::size_t i = 0; i < store.size(); ++i) {
+  out.header.time = t;
+  for (Species s : kAllSpecies) {
+    const ParticleStore& store = state_.particles[s];
+    // Only this rank's particles, not the copies of others', and only what snapshots hold.
+    const std::vector<std::size_t> own = own_particles(s);
+    ParticleStore& copy = out.particles[s];
+    copy = store.output_copy(own);
+    if (own.empty()) continue;
+    // Acceleration is the total: gravity plus SPH.
+    auto acc = copy.real(Field::acceleration);
+    if (hydro_ && s == Species::gas) {
+      const auto sph = store.real(Field::hydro_acceleration);
+      for (std::size_t j = 0; j < own.size(); ++j)
+        for (int k = 0; k < 3; ++k) acc[3 * j + k] += sph[3 * own[j] + k];
+    }
+    auto vel = copy.real(Field::velocities);
+    auto step = copy.real(Field::time_step);
+    const auto bins = store.integer(Field::time_bin);
+    for (std::size_t j = 0; j < own.size(); ++j) {
+      const std::size_t i = own[j];
       if (!active(store, i)) {
         const double lag = t - step_middle_time(store, i);
-        for (int k = 0; k < 3; ++k) vel[3 * i + k] += acc[3 * i + k] * lag;
+        for (int k = 0; k < 3; ++k) vel[3 * j + k] += acc[3 * j + k] * lag;
       }
-      step[i] = static_cast<double>(step_length(store.integer(Field::time_bin)[i])) *
-                timeline_.tick_length();
+      step[j] = static_cast<double>(step_length(bins[i])) * timeline_.tick_length();
     }
   }
   return out;

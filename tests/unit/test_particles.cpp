@@ -47,6 +47,33 @@ TEST(ParticleStore, PermuteMovesEveryColumnTogether) {
   EXPECT_DOUBLE_EQ(gas.vec(Field::coordinates, 2, 1), 1.1);
 }
 
+// A snapshot's copy: the chosen particles in the chosen order with every field a snapshot
+// can hold, and nothing of the internal state.
+TEST(ParticleStore, OutputCopyHoldsTheWrittenFieldsOnly) {
+  ParticleStore gas(Species::gas);
+  gas.resize(4);
+  for (std::size_t i = 0; i < 4; ++i) {
+    gas.ids()[i] = 20 + i;
+    gas.real(Field::internal_energy)[i] = 1.5 + i;
+    gas.real(Field::entropy)[i] = 7.0 + i;
+    gas.integer(Field::time_bin)[i] = static_cast<std::int64_t>(i);
+    for (int k = 0; k < 3; ++k) gas.vec(Field::velocities, i, k) = 10.0 * i + k;
+  }
+  const std::size_t order[] = {3, 1};
+  const ParticleStore copy = gas.output_copy(order);
+  ASSERT_EQ(copy.size(), 2u);
+  EXPECT_EQ(copy.ids()[0], 23u);
+  EXPECT_EQ(copy.ids()[1], 21u);
+  EXPECT_EQ(copy.real(Field::internal_energy)[0], 4.5);
+  EXPECT_EQ(copy.vec(Field::velocities, 1, 2), 12.0);
+  for (const FieldInfo& info : all_fields()) {
+    if (!copy.has(info.field) || info.type == ValueType::id) continue;
+    const std::size_t size = info.type == ValueType::real ? copy.real(info.field).size()
+                                                          : copy.integer(info.field).size();
+    EXPECT_EQ(size, info.output == OutputRule::never ? 0u : 2u * info.components) << info.name;
+  }
+}
+
 TEST(ParticleStore, AppendConcatenates) {
   ParticleStore a(Species::stars), b(Species::stars);
   a.resize(2);
