@@ -112,9 +112,10 @@ const std::vector<KeySpec>& schema() {
               "shear flows too"},
       {.path = "hydro.max_bin_difference",
        .type = KeyType::integer,
-       .default_value = "2",
+       .default_value = "1",
        .doc = "time-step limiter: most time bins a gas particle may lie above any neighbour "
-              "(2: steps at most 4 times longer, as SWIFT; sleeping neighbours are woken)",
+              "(1: steps at most twice as long; SWIFT's 2 lets blasts gain more energy; "
+              "sleeping neighbours are woken)",
        .min = 0.0,
        .max = 8.0},
       {.path = "hydro.signal_wake_up",

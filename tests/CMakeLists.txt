@@ -78,10 +78,12 @@ stardag_e2e_test(io.round_trip_formats round_trip.py)
 stardag_e2e_test(docs.every_key_documented docs_check.py)
 stardag_e2e_test(engine.threads_give_identical_snapshots determinism.py plummer)
 # SPH (with wake-ups and the limiter; with max_step 0.01 the cold gas sleeps until the force
-# loops' signals, raised by several tasks at once, wake it), and SPH with gravity.
+# loops' signals, raised by several tasks at once, wake it; SWIFT's limiter margin of 2), and
+# SPH with gravity.
 stardag_e2e_test(engine.threads_give_identical_snapshots_sph determinism.py
   "sedov:ics.n=16&output.times=[0.01,0.05]"
-  "sedov:ics.n=16&time.max_step=0.01&output.times=[0.01,0.05]" "evrard:ics.n=12&time.end=1.5")
+  "sedov:ics.n=16&time.max_step=0.01&hydro.max_bin_difference=2&output.times=[0.01,0.05]"
+  "evrard:ics.n=12&time.end=1.5")
 stardag_e2e_test(engine.task_traces traces.py)
 foreach(case IN ITEMS accelerations lattice plummer)
   stardag_e2e_test(gravity.${case} gravity.py ${case})

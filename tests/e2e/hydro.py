@@ -5,8 +5,8 @@
                    one smoothing length of the exact position, L1(rho) falling with n;
   sedov            Sedov blast on a 32^3 lattice to t = 0.05: the radius of the density peak
                    within 4% x 64/n of the exact shock radius, energy kept to 5e-3, and
-                   to 3.8e-3 with max_step 0.01 (cold gas asleep until the signal wake-ups;
-                   bins alone give 4.3e-3);
+                   to 3.8e-3 with max_step 0.01 and max_bin_difference 2 (cold gas asleep
+                   until the signal wake-ups; bins alone give 4.3e-3);
   wake_ups         a mild blast (pressure contrast ~6, 32^3) with hydro.max_bin_difference = 0,
                    so that sleeping neighbours are woken all the time, half of them at the
                    start of their new step: total energy kept to 2e-4 on synchronised rows
@@ -158,11 +158,12 @@ def case_sedov(cwd):
         if not e[key] < 5e-3:
             failures.append(f"energy: {key} = {e[key]:.2e} (limit 5e-3)")
     # The same blast with the cold gas asleep on long steps (max_step 0.01, 20 times the
-    # default): the shock reaches gas that its bin alone would keep asleep, and the signal
-    # wake-ups (from the force loops of the active gas) must wake it in time: 3.1e-3 with
-    # them, 4.3e-3 with bins alone (hydro.signal_wake_up=false).
+    # default) and SWIFT's limiter margin of 2 bins: the shock reaches gas that its bin alone
+    # would keep asleep, and the signal wake-ups (from the force loops of the active gas) must
+    # wake it in time: 3.1e-3 with them, 4.3e-3 with bins alone (hydro.signal_wake_up=false).
+    # (With the default margin of 1 the bins alone nearly suffice: 3.0e-3 and 3.2e-3.)
     slow = simulate(cwd, "sedov", "slow", f"ics.n={n}", "output.times=[0.05]", "time.end=0.05",
-                    "time.max_step=0.01")
+                    "time.max_step=0.01", "hydro.max_bin_difference=2")
     e_slow = sedov.energy_figures(slow, 0.05)
     report(f"sedov n={n} max_step=0.01", e_slow)
     if not e_slow["max_relative_change_synchronised"] < 3.8e-3:
