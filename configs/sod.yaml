@@ -1,9 +1,10 @@
 # Sod (1978) shock tube in 3D: left (x < 1) rho = 1, P = 1; right rho = 0.125, P = 0.1;
 # gamma = 5/3, at rest. Equal-mass particles in two glasses (mean spacing 1/64 and 2/64) in
-# the periodic box [0,2) x 0.25 x 0.25: SWIFT's SodShock_3D set-up. A mirrored tube starts at
-# x = 0 = 2 too; its waves stay out of |x - 1| < 0.5 until t = 0.2, where the result is
-# compared with the exact Riemann solution. `--set ics.arrangement=lattice` starts from two
-# lattices instead, which 48 neighbours handle badly (docs/hydro.md).
+# the periodic box [0,2) x 0.25 x 0.25: SWIFT's SodShock_3D set-up with a quarter of its
+# cross-section (SWIFT's box is 2 x 0.5 x 0.5; ics.n=128 is its resolution). A mirrored tube
+# starts at x = 0 = 2 too; its waves stay out of |x - 1| < 0.5 until t = 0.2, where the
+# result is compared with the exact Riemann solution. `--set ics.arrangement=lattice` starts
+# from two lattices instead, which 48 neighbours handle badly (docs/hydro.md).
 #   stardag run configs/sod.yaml                  # snapshots in output/sod
 #   stardag run configs/sod.yaml --set ics.n=128 --set ics.transverse_layers=16
 #   /usr/bin/python3 scripts/hydro/sod.py output/sod --png sod.png
