@@ -337,6 +337,8 @@ std::uint64_t HydroSolver::ghost_cell(int cell, ParticleStore& gas, bool initial
     // in chunk order, so a chunk's list serves all of its particles.
     hydro::CandidateList near;
     hydro::PackedCandidates candidates;
+    hydro::NeighbourCache cache;
+    std::size_t cached_for = range.end;  // the particle `cache` holds the neighbours of
     double gathered = 0.0, covered = 0.0;
     std::size_t chunk = state.chunks.size();  // the chunk `candidates` was made for
     std::size_t chunk_end = 0;                // the end of its run in `pending`
@@ -378,8 +380,14 @@ std::uint64_t HydroSolver::ghost_cell(int cell, ParticleStore& gas, bool initial
               };
           pack(state.chunks[chunk], pending_in_chunk, covered, false, near, gas, candidates);
         }
+        // As in density: a trial within the last fresh loop's h is summed from its neighbours.
         const double h = p.state.h;
-        sums = hydro::density_sums(particles, p.index, h, candidates, box_);
+        if (cached_for == p.index && h <= cache.radius()) {
+          sums = hydro::density_sums(particles, p.index, h, cache, box_);
+        } else {
+          sums = hydro::density_sums(particles, p.index, h, candidates, box_, &cache);
+          cached_for = p.index;
+        }
         ++work_[cell].density_evaluations;
         ++work_[cell].iterations_in_ghost;
         if (hydro::update_smoothing_length(p.state, sums, mass[p.index] * smoothing_.neighbours,

@@ -348,6 +348,7 @@ std::uint64_t HydroSolver::density_cell(int cell, ParticleStore& gas, Active&& a
   ensure_boxes();
   physics::hydro::CandidateList near;
   physics::hydro::PackedCandidates candidates;
+  physics::hydro::NeighbourCache cache;
   gather(cell, radius, false, near);
   const physics::hydro::DensityParticles particles = density_particles(gas);
   for (const physics::hydro::CandidateCell& chunk : state.chunks) {
@@ -362,13 +363,25 @@ std::uint64_t HydroSolver::density_cell(int cell, ParticleStore& gas, Active&& a
       if (!(iteration.h > 0.0) || !std::isfinite(iteration.h))
         fail("gas particle {}: smoothing length {} is not a positive number", gas.ids()[i],
              iteration.h);
-      const physics::hydro::DensitySums sums =
-          physics::hydro::density_sums(particles, i, iteration.h, candidates, box_);
+      physics::hydro::DensitySums sums =
+          physics::hydro::density_sums(particles, i, iteration.h, candidates, box_, &cache);
       ++work_[cell].density_evaluations;
-      const double h_tried = iteration.h;
-      if (physics::hydro::update_smoothing_length(iteration, sums, mass[i] * smoothing_.neighbours,
-                                                  smoothing_.tolerance)
-              .converged) {
+      double h_tried = iteration.h;
+      bool converged = physics::hydro::update_smoothing_length(
+                           iteration, sums, mass[i] * smoothing_.neighbours, smoothing_.tolerance)
+                           .converged;
+      // Newton steps that shrink h are summed from the neighbours just found (bitwise what
+      // the ghost's fresh loops would give); one that grows h is left to the ghost.
+      while (!converged && iteration.h <= cache.radius() &&
+             iteration.iterations < smoothing_.max_iterations) {
+        h_tried = iteration.h;
+        sums = physics::hydro::density_sums(particles, i, h_tried, cache, box_);
+        ++work_[cell].density_evaluations;
+        converged = physics::hydro::update_smoothing_length(
+                        iteration, sums, mass[i] * smoothing_.neighbours, smoothing_.tolerance)
+                        .converged;
+      }
+      if (converged) {
         store_density(gas, i, h_tried, sums);
         work_[cell].density_pairs += static_cast<std::uint64_t>(sums.neighbours);
       } else {

@@ -6,6 +6,7 @@
 #include <array>
 #include <cstddef>
 #include <span>
+#include <vector>
 
 #include "stardag/physics/hydro/neighbours.hpp"
 
@@ -54,9 +55,44 @@ DensitySums density_sums(const DensityParticles& particles, std::size_t i, doubl
                          std::span<const IndexRange> candidates, const std::array<double, 3>& box);
 DensitySums density_sums(const DensityParticles& particles, std::size_t i, double h,
                          const CandidateList& candidates, const std::array<double, 3>& box);
-// The same over a packed list (PackedCandidates::pack, reach h for i's group).
+// The neighbours one density loop found (indices and squared distances, in the loop's
+// order) within its h: sums at any h up to that radius are sums over the entries within h, in
+// the same order, bit for bit those of a fresh loop. Newton steps that shrink h then cost no
+// search.
+class NeighbourCache {
+ public:
+  void start(double radius, bool periodic) {
+    radius_ = radius;
+    periodic_ = periodic;
+    indices_.clear();
+    squared_distances_.clear();
+  }
+  void add(const std::size_t* js, const double* r2, std::size_t n) {
+    indices_.insert(indices_.end(), js, js + n);
+    squared_distances_.insert(squared_distances_.end(), r2, r2 + n);
+  }
+  double radius() const { return radius_; }
+  bool periodic() const { return periodic_; }  // whether the pairs needed the minimum image
+  std::size_t size() const { return indices_.size(); }
+  const std::size_t* indices() const { return indices_.data(); }
+  const double* squared_distances() const { return squared_distances_.data(); }
+
+ private:
+  double radius_ = 0.0;
+  bool periodic_ = false;
+  std::vector<std::size_t> indices_;
+  std::vector<double> squared_distances_;
+};
+
+// The same over a packed list (PackedCandidates::pack, reach h for i's group), keeping the
+// neighbours in `cache` if given.
 DensitySums density_sums(const DensityParticles& particles, std::size_t i, double h,
-                         const PackedCandidates& candidates, const std::array<double, 3>& box);
+                         const PackedCandidates& candidates, const std::array<double, 3>& box,
+                         NeighbourCache* cache = nullptr);
+// The sums at h <= cache.radius() from a cache filled for the same particle i, positions and
+// velocities unchanged since.
+DensitySums density_sums(const DensityParticles& particles, std::size_t i, double h,
+                         const NeighbourCache& cache, const std::array<double, 3>& box);
 // The same, building the list (for tests and occasional callers).
 DensitySums density_sums(const DensityParticles& particles, std::size_t i, double h,
                          std::span<const CandidateCell> candidates,
