@@ -365,9 +365,10 @@ std::uint64_t HydroSolver::ghost_cell(int cell, ParticleStore& gas, bool initial
       }
       while (p.state.iterations < smoothing_.max_iterations) {
         if (!(p.state.h < max_h_)) break;
-        if (p.state.h > covered) {
+        if (hydro::kNeighbourCacheReach * p.state.h > covered) {
           const bool outgrown = covered > 0.0;
-          covered = (outgrown ? 1.25 : kMargin) * std::max(p.state.h, widest_in_chunk);
+          covered = (outgrown ? 1.25 : kMargin) * hydro::kNeighbourCacheReach *
+                    std::max(p.state.h, widest_in_chunk);
           if (covered > gathered) {
             gathered = std::max(covered, kMargin * widest_in_cell);
             gather(cell, gathered, false, near);
@@ -380,7 +381,8 @@ std::uint64_t HydroSolver::ghost_cell(int cell, ParticleStore& gas, bool initial
               };
           pack(state.chunks[chunk], pending_in_chunk, covered, false, near, gas, candidates);
         }
-        // As in density: a trial within the last fresh loop's h is summed from its neighbours.
+        // As in density: a trial within the last fresh loop's reach is summed from its
+        // neighbours.
         const double h = p.state.h;
         if (cached_for == p.index && h <= cache.radius()) {
           sums = hydro::density_sums(particles, p.index, h, cache, box_);

@@ -308,26 +308,34 @@ TEST(HydroDensity, PackedCandidatesGiveTheSameSums) {
   }
 }
 
-// Sums at a smaller h from the neighbours one loop cached are bit for bit a fresh loop's (so
-// the Newton steps that shrink h need no search); a larger h than the cache's is refused.
+// Sums at another h from the neighbours one loop cached (within kNeighbourCacheReach h) are bit
+// for bit a fresh loop's, so Newton steps that shrink h, or grow it a little, need no search;
+// the cached ones beyond h change nothing at h; an h beyond the cache's reach is refused.
 TEST(HydroDensity, CachedNeighboursGiveTheSumsOfAFreshLoop) {
   Gas gas = testing::uniform_gas(12, 0.7);
   std::vector<CandidateCell> cells = testing::sort_into_cells(gas, 6);
   gas.solve(48.0, 1e-6);
   const CandidateList list(cells);
   const MinimumImage image(gas.box);
-  std::size_t compared = 0;
+  std::size_t compared = 0, beyond = 0;
   for (std::size_t first = 0; first < gas.size(); first += 8) {
     const std::size_t last = std::min(first + 8, gas.size());
     const testing::GroupBox box = testing::group_box(gas, first, last);
     PackedCandidates packed;
-    packed.pack(list, box.centre, box.half_width, box.h_max, false, gas.pos, {}, image);
+    packed.pack(list, box.centre, box.half_width, kNeighbourCacheReach * box.h_max, false, gas.pos,
+                {}, image);
     for (std::size_t i = first; i < last; ++i) {
       NeighbourCache cache;
       const DensitySums at_h =
           density_sums(gas.density_view(), i, gas.h[i], packed, gas.box, &cache);
-      ASSERT_EQ(static_cast<double>(cache.size()), at_h.neighbours);
-      for (const double scale : {1.0, 0.97, 0.9, 0.6}) {
+      const DensitySums plain = density_sums(gas.density_view(), i, gas.h[i], packed, gas.box);
+      ASSERT_EQ(plain.rho, at_h.rho) << i;
+      ASSERT_EQ(plain.drho_dh, at_h.drho_dh) << i;
+      ASSERT_EQ(plain.div_v, at_h.div_v) << i;
+      ASSERT_EQ(plain.neighbours, at_h.neighbours) << i;
+      ASSERT_GE(static_cast<double>(cache.size()), at_h.neighbours);
+      beyond += cache.size() - static_cast<std::size_t>(at_h.neighbours);
+      for (const double scale : {1.005, 1.0, 0.97, 0.9, 0.6}) {
         const double h = scale * gas.h[i];
         const DensitySums fresh = density_sums(gas.density_view(), i, h, packed, gas.box);
         const DensitySums cached = density_sums(gas.density_view(), i, h, cache, gas.box);
@@ -338,11 +346,12 @@ TEST(HydroDensity, CachedNeighboursGiveTheSumsOfAFreshLoop) {
         ASSERT_EQ(fresh.neighbours, cached.neighbours) << i;
         ++compared;
       }
-      EXPECT_THROW(density_sums(gas.density_view(), i, 1.01 * gas.h[i], cache, gas.box),
+      EXPECT_THROW(density_sums(gas.density_view(), i, 1.02 * gas.h[i], cache, gas.box),
                    std::exception);
     }
   }
-  EXPECT_EQ(compared, 4 * gas.size());
+  EXPECT_EQ(compared, 5 * gas.size());
+  EXPECT_GT(beyond, 0u);  // some cached neighbours lie beyond h
 }
 
 TEST(HydroDensity, PredictionKeepsKernelMass) {

@@ -43,13 +43,14 @@ struct Accumulator {
   }
 };
 
-// Adds neighbours js (squared distances r2, all within h) to the sums, in their order: the
-// same arithmetic whichever loop found them, so the sums do not depend on how.
+// Adds neighbours js (squared distances r2) to the sums, in their order: the same arithmetic
+// whichever loop found them, so the sums do not depend on how. Those at h or beyond add
+// exact zeros and are not counted.
 template <bool kPeriodic>
 STARDAG_HYDRO_INLINE void accumulate(const DensityParticles& p,
                                      const detail::Separation<kPeriodic>& sep, std::size_t i,
-                                     double hinv, const std::size_t* js, const double* r2,
-                                     std::size_t n, Accumulator& a) {
+                                     double hinv, double h2, const std::size_t* js,
+                                     const double* r2, std::size_t n, Accumulator& a) {
   const double* v = p.velocities.data();
   const double* m = p.masses.data();
   const double vxi = v[3 * i], vyi = v[3 * i + 1], vzi = v[3 * i + 2];
@@ -96,11 +97,14 @@ STARDAG_HYDRO_INLINE void accumulate(const DensityParticles& p,
   a.cx = cx;
   a.cy = cy;
   a.cz = cz;
-  a.count += static_cast<double>(n);
+  std::size_t inside = 0;
+  for (std::size_t t = 0; t < n; ++t) inside += r2[t] < h2 ? 1 : 0;
+  a.count += static_cast<double>(inside);
 }
 
 // The loop, instantiated for open and periodic boxes so the inner loop carries no test of
-// the boundary kind. With a cache, the neighbours found are kept for re-summing at smaller h.
+// the boundary kind. With a cache, the neighbours within kNeighbourCacheReach h are kept for
+// re-summing at other trials: those beyond h add exact zeros here (w and dw/dq vanish).
 template <bool kPeriodic, typename Candidates>
 STARDAG_HYDRO_INLINE DensitySums sums_impl(const DensityParticles& p, std::size_t i, double h,
                                            const Candidates& candidates, const MinimumImage& image,
@@ -111,12 +115,14 @@ STARDAG_HYDRO_INLINE DensitySums sums_impl(const DensityParticles& p, std::size_
   const double h2 = h * h;
   const detail::Separation<kPeriodic> sep(x, target, image);
   Accumulator a;
-  if (cache) cache->start(h, kPeriodic);
-  const auto keep = [h2](std::size_t, double r2) STARDAG_HYDRO_LAMBDA { return r2 < h2; };
+  const double reach = cache ? kNeighbourCacheReach * h : h;
+  const double reach2 = reach * reach;
+  if (cache) cache->start(reach, kPeriodic);
+  const auto keep = [reach2](std::size_t, double r2) STARDAG_HYDRO_LAMBDA { return r2 < reach2; };
   const auto batch = [&](const std::size_t* js, const double* r2, std::size_t n)
                          STARDAG_HYDRO_LAMBDA {
                            if (cache) cache->add(js, r2, n);
-                           accumulate<kPeriodic>(p, sep, i, hinv, js, r2, n, a);
+                           accumulate<kPeriodic>(p, sep, i, hinv, h2, js, r2, n, a);
                          };
   if constexpr (std::is_same_v<Candidates, PackedCandidates>)
     detail::for_each_packed(sep, candidates, keep, batch);
@@ -150,7 +156,7 @@ STARDAG_HYDRO_INLINE DensitySums cached_impl(const DensityParticles& p, std::siz
       r2s[n] = from_r2[first + c];
       n += from_r2[first + c] < h2 ? 1 : 0;
     }
-    if (n > 0) accumulate<kPeriodic>(p, sep, i, hinv, js, r2s, n, a);
+    if (n > 0) accumulate<kPeriodic>(p, sep, i, hinv, h2, js, r2s, n, a);
   }
   return a.finish(hinv);
 }

@@ -342,7 +342,7 @@ std::uint64_t HydroSolver::density_cell(int cell, ParticleStore& gas, Active&& a
   for (std::size_t i = range.begin; i < range.end; ++i)
     if (active(i)) {
       ++state.active_gas;
-      radius = std::max(radius, h[i]);
+      radius = std::max(radius, physics::hydro::kNeighbourCacheReach * h[i]);
     }
   if (state.active_gas == 0) return 0;
   ensure_boxes();
@@ -356,7 +356,9 @@ std::uint64_t HydroSolver::density_cell(int cell, ParticleStore& gas, Active&& a
     for (std::size_t i = chunk.range.begin; i < chunk.range.end; ++i)
       if (active(i)) chunk_radius = std::max(chunk_radius, h[i]);
     if (chunk_radius == 0.0) continue;
-    pack(chunk, active, chunk_radius, false, near, gas, candidates);
+    // Reaching a little beyond h, so that the neighbour cache serves small Newton steps up.
+    pack(chunk, active, physics::hydro::kNeighbourCacheReach * chunk_radius, false, near, gas,
+         candidates);
     for (std::size_t i = chunk.range.begin; i < chunk.range.end; ++i) {
       if (!active(i)) continue;
       physics::hydro::SmoothingLengthState iteration(h[i]);
@@ -370,8 +372,9 @@ std::uint64_t HydroSolver::density_cell(int cell, ParticleStore& gas, Active&& a
       bool converged = physics::hydro::update_smoothing_length(
                            iteration, sums, mass[i] * smoothing_.neighbours, smoothing_.tolerance)
                            .converged;
-      // Newton steps that shrink h are summed from the neighbours just found (bitwise what
-      // the ghost's fresh loops would give); one that grows h is left to the ghost.
+      // Newton steps within the neighbours just found (h shrinking, or growing by under 1%)
+      // are summed from them, bitwise what the ghost's fresh loops would give; the rest is
+      // left to the ghost.
       while (!converged && iteration.h <= cache.radius() &&
              iteration.iterations < smoothing_.max_iterations) {
         h_tried = iteration.h;

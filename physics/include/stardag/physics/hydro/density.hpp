@@ -56,9 +56,10 @@ DensitySums density_sums(const DensityParticles& particles, std::size_t i, doubl
 DensitySums density_sums(const DensityParticles& particles, std::size_t i, double h,
                          const CandidateList& candidates, const std::array<double, 3>& box);
 // The neighbours one density loop found (indices and squared distances, in the loop's
-// order) within its h: sums at any h up to that radius are sums over the entries within h, in
-// the same order, bit for bit those of a fresh loop. Newton steps that shrink h then cost no
-// search.
+// order) within kNeighbourCacheReach times its h: sums at any h up to that radius are sums
+// over the entries within h, in the same order, bit for bit those of a fresh loop. Newton
+// steps that shrink h, or grow it by less than 1%, then cost no search.
+inline constexpr double kNeighbourCacheReach = 1.01;
 class NeighbourCache {
  public:
   void start(double radius, bool periodic) {
@@ -85,7 +86,7 @@ class NeighbourCache {
 };
 
 // The same over a packed list (PackedCandidates::pack, reach h for i's group), keeping the
-// neighbours in `cache` if given.
+// neighbours in `cache` if given; the list must then reach kNeighbourCacheReach h.
 DensitySums density_sums(const DensityParticles& particles, std::size_t i, double h,
                          const PackedCandidates& candidates, const std::array<double, 3>& box,
                          NeighbourCache* cache = nullptr);
