@@ -150,19 +150,15 @@ ParticleStore ParticleStore::output_copy(std::span<const std::size_t> order) con
     if (!has(info.field) || info.output == OutputRule::never || info.type == ValueType::id)
       continue;
     const int c = info.components;
-    if (info.type == ValueType::integer) {
-      auto& column = out.integer_[index(info.field)];
+    const auto gather = [&](auto& column, const auto& from) {
       column.resize(static_cast<std::size_t>(c) * n);
-      const auto& from = integer_[index(info.field)];
       for (std::size_t j = 0; j < n; ++j)
         for (int k = 0; k < c; ++k) column[c * j + k] = from[c * order[j] + k];
-    } else {
-      auto& column = out.real_[index(info.field)];
-      column.resize(static_cast<std::size_t>(c) * n);
-      const auto& from = real_[index(info.field)];
-      for (std::size_t j = 0; j < n; ++j)
-        for (int k = 0; k < c; ++k) column[c * j + k] = from[c * order[j] + k];
-    }
+    };
+    if (info.type == ValueType::integer)
+      gather(out.integer_[index(info.field)], integer_[index(info.field)]);
+    else
+      gather(out.real_[index(info.field)], real_[index(info.field)]);
   }
   return out;
 }

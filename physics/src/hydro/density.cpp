@@ -22,9 +22,6 @@ double DensitySums::curl() const {
 
 namespace {
 
-// The loop, instantiated for open and periodic boxes so the inner loop carries no test of
-// the boundary kind. Sums are accumulated in kernel units (w, dw/dq) and scaled by the powers
-// of 1/h once at the end.
 // The running sums of one target, in kernel units (w, dw/dq), scaled by the powers of 1/h
 // once at the end.
 struct Accumulator {

@@ -108,15 +108,12 @@ STARDAG_HYDRO_INLINE HydroForce force_impl(const ForceParticles& p, std::size_t 
         if (vsig[t] > sleepers->threshold[js[t]]) raise_to(sleepers->largest[js[t]], vsig[t]);
     count += static_cast<double>(n);
   };
-  // Gather and scatter neighbours; self (and any particle at the very same place, whose
-  // gradient vanishes) is left out.
   if constexpr (std::is_same_v<Candidates, PackedCandidates>) {
     const double* packed_h = candidates.smoothing_length();
     detail::for_each_packed(
         sep, candidates,
-        [packed_h, hi2](std::size_t s, double r2) STARDAG_HYDRO_LAMBDA {
-          return (r2 < std::max(hi2, packed_h[s] * packed_h[s])) & (r2 > 0.0);
-        },
+        [packed_h, hi2](std::size_t s, double r2)
+            STARDAG_HYDRO_LAMBDA { return detail::is_force_neighbour(r2, hi2, packed_h[s]); },
         batch);
   } else {
     detail::for_each_batch(
@@ -126,7 +123,7 @@ STARDAG_HYDRO_INLINE HydroForce force_impl(const ForceParticles& p, std::size_t 
           return reach * reach;
         },
         [h, hi2](std::size_t j, double r2)
-            STARDAG_HYDRO_LAMBDA { return (r2 < std::max(hi2, h[j] * h[j])) & (r2 > 0.0); },
+            STARDAG_HYDRO_LAMBDA { return detail::is_force_neighbour(r2, hi2, h[j]); },
         batch);
   }
   HydroForce f;

@@ -30,7 +30,7 @@ STARDAG_HYDRO_INLINE void for_each_neighbour_batch(const LimiterParticles& p, st
         return reach * reach;
       },
       [h, hi2](std::size_t j, double r2)
-          STARDAG_HYDRO_LAMBDA { return (r2 < std::max(hi2, h[j] * h[j])) & (r2 > 0.0); },
+          STARDAG_HYDRO_LAMBDA { return detail::is_force_neighbour(r2, hi2, h[j]); },
       [&](const std::size_t* js, const double* r2, std::size_t n)
           STARDAG_HYDRO_LAMBDA { batch(sep, js, r2, n); });
 }
@@ -48,9 +48,8 @@ STARDAG_HYDRO_INLINE int packed_min_bin_impl(const LimiterParticles& p, std::siz
   std::int64_t lowest = kNoNeighbourBin;
   detail::for_each_packed(
       sep, candidates,
-      [packed_h, hi2](std::size_t s, double r2) STARDAG_HYDRO_LAMBDA {
-        return (r2 < std::max(hi2, packed_h[s] * packed_h[s])) & (r2 > 0.0);
-      },
+      [packed_h, hi2](std::size_t s, double r2)
+          STARDAG_HYDRO_LAMBDA { return detail::is_force_neighbour(r2, hi2, packed_h[s]); },
       [&](const std::size_t* js, const double*, std::size_t n) STARDAG_HYDRO_LAMBDA {
         for (std::size_t t = 0; t < n; ++t) lowest = std::min(lowest, bins[js[t]]);
       });

@@ -58,6 +58,14 @@ struct Separation {
   double xi[3], side[3], inverse[3];
 };
 
+// Whether a candidate at squared distance r2 with smoothing length h_j is a force-loop
+// neighbour of a target with h_i^2 = hi2: gather and scatter, r < max(h_i, h_j); the target
+// itself (and any particle at the very same place, whose gradient vanishes) is left out. The
+// force loop and the limiter share it, so both see the same neighbours.
+STARDAG_HYDRO_INLINE bool is_force_neighbour(double r2, double hi2, double hj) {
+  return (r2 < std::max(hi2, hj * hj)) & (r2 > 0.0);
+}
+
 // Collects the candidates j that pass keep(j, r2) and calls batch(js, r2s, n) with them, in
 // candidate order, n <= kPairBatch at a time, js their indices and r2s their squared
 // distances. Candidates of consecutive ranges share one buffer, so small cells cost little

@@ -365,25 +365,23 @@ std::uint64_t HydroSolver::density_cell(int cell, ParticleStore& gas, Active&& a
       if (!(iteration.h > 0.0) || !std::isfinite(iteration.h))
         fail("gas particle {}: smoothing length {} is not a positive number", gas.ids()[i],
              iteration.h);
-      physics::hydro::DensitySums sums =
-          physics::hydro::density_sums(particles, i, iteration.h, candidates, box_, &cache);
-      ++work_[cell].density_evaluations;
-      double h_tried = iteration.h;
-      bool converged = physics::hydro::update_smoothing_length(
-                           iteration, sums, mass[i] * smoothing_.neighbours, smoothing_.tolerance)
-                           .converged;
-      // Newton steps within the neighbours just found (h shrinking, or growing by under 1%)
-      // are summed from them, bitwise what the ghost's fresh loops would give; the rest is
-      // left to the ghost.
-      while (!converged && iteration.h <= cache.radius() &&
-             iteration.iterations < smoothing_.max_iterations) {
+      // One loop over the candidates; the Newton steps within the neighbours it found (h
+      // shrinking, or growing by under 1%) are summed from them, bitwise what the ghost's
+      // fresh loops would give; the rest is left to the ghost.
+      physics::hydro::DensitySums sums;
+      double h_tried = 0.0;
+      bool converged = false, fresh = true;
+      do {
         h_tried = iteration.h;
-        sums = physics::hydro::density_sums(particles, i, h_tried, cache, box_);
+        sums = fresh ? physics::hydro::density_sums(particles, i, h_tried, candidates, box_, &cache)
+                     : physics::hydro::density_sums(particles, i, h_tried, cache, box_);
+        fresh = false;
         ++work_[cell].density_evaluations;
         converged = physics::hydro::update_smoothing_length(
                         iteration, sums, mass[i] * smoothing_.neighbours, smoothing_.tolerance)
                         .converged;
-      }
+      } while (!converged && iteration.h <= cache.radius() &&
+               iteration.iterations < smoothing_.max_iterations);
       if (converged) {
         store_density(gas, i, h_tried, sums);
         work_[cell].density_pairs += static_cast<std::uint64_t>(sums.neighbours);
