@@ -495,6 +495,8 @@ std::uint64_t HydroSolver::limiter_cell(int cell, const ParticleStore& gas,
     return lowest;
   };
   hydro::CandidateList foreign_candidates;
+  hydro::CandidateList limiting;  // the changed chunks that can limit a bin of limiting_for
+  std::int64_t limiting_for = -1;
   const auto positions = gas.real(Field::coordinates);
   const hydro::MinimumImage image(box_);
   for (std::size_t k = 0; k < state.chunks.size(); ++k) {
@@ -504,12 +506,35 @@ std::uint64_t HydroSolver::limiter_cell(int cell, const ParticleStore& gas,
       any = limited(bins[i], lowest_for(i, lowest_changed)) ||
             (by_signal && begins[i] != now_ && bins[i] > lowest_changed);
     if (!any) continue;
-    // The particles of the changed chunks that can be a neighbour of any particle here
-    // (within max(h_j, the chunk's h_max) of its box), and their lowest bin, which bounds each
+    // Only changed chunks running more than the margin faster than this chunk's slowest
+    // particle can limit one here (limit_time_bin is monotone in the neighbour bin, so the
+    // others change no result); the list depends on that slowest bin alone, so consecutive
+    // chunks that share it share the list.
+    std::int64_t slowest = 0;
+    for (std::size_t i = chunk.range.begin; i < chunk.range.end; ++i)
+      slowest = std::max<std::int64_t>(slowest, bins[i]);
+    if (slowest != limiting_for) {
+      limiting_for = slowest;
+      limiting.clear();
+      for (std::size_t q = 0; q < ids.size(); ++q)
+        if (chunk_min_bin_[ids[q]] + margin < slowest) limiting.push_back(changed[q]);
+    }
+    // The particles of those chunks that can be a neighbour of any particle here (within
+    // max(h_j, the chunk's h_max) of its box), and their lowest bin, which bounds each
     // particle's smallest neighbour bin from below: most sleeping chunks near fast gas are in
-    // reach of none of its faster particles, and need no particle loop.
-    packed.pack(changed, chunk.centre, chunk.half_width, chunk.h_max, true, positions, h, image);
-    if (packed.size() == 0) continue;
+    // reach of none of its faster particles, and need no particle loop. Without any, only
+    // the force loop's bins and foreign signals could still wake a particle here; when they
+    // might, the chunk is packed against all changed chunks as before.
+    packed.pack(limiting, chunk.centre, chunk.half_width, chunk.h_max, true, positions, h, image);
+    if (packed.size() == 0) {
+      bool force_bins_limit = false;
+      for (std::size_t i = chunk.range.begin; i < chunk.range.end && !force_bins_limit; ++i)
+        force_bins_limit =
+            limited(bins[i], lowest_for(i, std::numeric_limits<std::int64_t>::max()));
+      if (!by_signal && !force_bins_limit) continue;
+      packed.pack(changed, chunk.centre, chunk.half_width, chunk.h_max, true, positions, h, image);
+      if (packed.size() == 0) continue;
+    }
     const std::int64_t lowest_near = hydro::lowest_packed_bin(particles, packed);
     std::int64_t lowest_foreign = std::numeric_limits<std::int64_t>::max();
     if (by_signal) {
