@@ -47,7 +47,7 @@ void HydroSolver::reset(const CellTree& cells, std::size_t gas_count, double tic
   start_bins_.assign(gas_count, hydro::kNoNeighbourBin);
   force_min_bins_.assign(gas_count, hydro::kNoNeighbourBin);
   wake_bins_.assign(gas_count, -1);
-  copy_woken_.assign(gas_count, 0);
+  changed_bins_.assign(gas_count, hydro::kNoNeighbourBin);
   sleeper_thresholds_.assign(gas_count, std::numeric_limits<double>::infinity());
   sleeper_signals_.assign(gas_count, 0.0);
   energy_memo_.assign(gas_count, Memo{});
@@ -68,7 +68,6 @@ void HydroSolver::reset(const CellTree& cells, std::size_t gas_count, double tic
     if (!local[c])
       std::fill_n(foreign_chunk_.begin() + first_chunk_[c], chunk_count(static_cast<int>(c)), 1);
   chunk_changed_.assign(chunk_ranges_.size(), 1);
-  chunk_woken_.assign(chunk_ranges_.size(), 0);
   chunk_min_bin_.assign(chunk_ranges_.size(), 0);
   chunk_claimed_ = std::make_unique<std::atomic<std::uint64_t>[]>(chunk_ranges_.size());
   chunk_ready_ = std::make_unique<std::atomic<std::uint64_t>[]>(chunk_ranges_.size());
@@ -101,6 +100,7 @@ void HydroSolver::ensure_force_inputs(int chunk, const ParticleStore& gas) {
 }
 
 void HydroSolver::begin_step(Tick now) {
+  if (epoch_ > 0) previous_now_ = now_;
   now_ = now;
   ++epoch_;
   boxes_ready_.store(false, std::memory_order_relaxed);
@@ -260,14 +260,19 @@ void HydroSolver::filter(const hydro::CandidateCell& target, double radius, bool
 void HydroSolver::note_bins(int cell, const ParticleStore& gas) {
   const auto bins = gas.integer(Field::time_bin);
   const auto begins = gas.integer(Field::step_begin);
+  const auto woken_at = gas.integer(Field::woken_at);
   const CellState& state = cell_state_[cell];
   for (std::size_t k = 0; k < state.chunks.size(); ++k) {
     const hydro::IndexRange chunk = state.chunks[k].range;
     std::int64_t chunk_lowest = std::numeric_limits<std::int64_t>::max();
-    bool changed = chunk_woken_[first_chunk_[cell] + static_cast<int>(k)] != 0;  // last step's
+    bool changed = false;
     for (std::size_t i = chunk.begin; i < chunk.end; ++i) {
-      chunk_lowest = std::min(chunk_lowest, bins[i]);
-      changed = changed || begins[i] == now_ || copy_woken_[i];  // a new step began now
+      // A particle by particle record, so that what a limiter compares with does not depend
+      // on how the gas is cut into cells and chunks (nor on when the cells were rebuilt).
+      const bool renewed = begins[i] == now_ || woken_at[i] == previous_now_;
+      changed_bins_[i] = renewed ? bins[i] : hydro::kNoNeighbourBin;
+      if (renewed) chunk_lowest = std::min(chunk_lowest, bins[i]);
+      changed = changed || renewed;
     }
     chunk_changed_[first_chunk_[cell] + static_cast<int>(k)] = changed;
     chunk_min_bin_[first_chunk_[cell] + static_cast<int>(k)] = chunk_lowest;
@@ -468,8 +473,8 @@ std::uint64_t HydroSolver::limiter_cell(int cell, const ParticleStore& gas,
       ensure_force_inputs(first_chunk_[cell] + static_cast<int>(k), gas);
   }
   // The limit was met against every neighbour when its bin last changed; so a particle needs
-  // checking only against the chunks whose bins changed this step, and nothing at all if no
-  // neighbour there runs more than the margin faster.
+  // checking only against the neighbours whose bins changed since (found in the chunks that
+  // hold any), and nothing at all if none of those runs more than the margin faster.
   std::int64_t lowest_changed = std::numeric_limits<std::int64_t>::max();
   for (const int id : ids) lowest_changed = std::min(lowest_changed, chunk_min_bin_[id]);
   const int margin = max_bin_difference_;
@@ -477,8 +482,15 @@ std::uint64_t HydroSolver::limiter_cell(int cell, const ParticleStore& gas,
     return lowest != std::numeric_limits<std::int64_t>::max() &&
            hydro::limit_time_bin(static_cast<int>(bin), static_cast<int>(lowest), margin) < bin;
   };
-  const hydro::LimiterParticles particles{gas.real(Field::coordinates), h, bins,
-                                          predicted_velocities_, sound_speeds_};
+  // The limit compares with the changed bins only; signals come from the gas whose force loop
+  // ran now (a new step began).
+  const hydro::LimiterParticles particles{.positions = gas.real(Field::coordinates),
+                                          .smoothing_lengths = h,
+                                          .time_bins = changed_bins_,
+                                          .velocities = predicted_velocities_,
+                                          .sound_speeds = sound_speeds_,
+                                          .step_begins = begins,
+                                          .source_tick = now_};
   // A particle that renewed its step got, from its force loop, the smallest bin among its
   // neighbours as they stood at the start of the step (right for all that did not change
   // since); against the chunks that changed it is checked here, like everyone else.
@@ -487,11 +499,11 @@ std::uint64_t HydroSolver::limiter_cell(int cell, const ParticleStore& gas,
                ? std::min<std::int64_t>(lowest_changed_near, force_min_bins_[i])
                : lowest_changed_near;
   };
-  const auto lowest_bin_of = [&](const hydro::CandidateList& list) {
+  const auto lowest_source_bin = [&](const hydro::CandidateList& list) {
     std::int64_t lowest = std::numeric_limits<std::int64_t>::max();
     for (const hydro::CandidateCell& near : list)
       for (std::size_t j = near.range.begin; j < near.range.end; ++j)
-        lowest = std::min(lowest, bins[j]);
+        if (begins[j] == now_) lowest = std::min(lowest, bins[j]);
     return lowest;
   };
   hydro::CandidateList foreign_candidates;
@@ -517,7 +529,7 @@ std::uint64_t HydroSolver::limiter_cell(int cell, const ParticleStore& gas,
       limiting_for = slowest;
       limiting.clear();
       for (std::size_t q = 0; q < ids.size(); ++q)
-        if (chunk_min_bin_[ids[q]] + margin < slowest) limiting.push_back(changed[q]);
+        if (chunk_min_bin_[ids[q]] < slowest - margin) limiting.push_back(changed[q]);
     }
     // The particles of those chunks that can be a neighbour of any particle here (within
     // max(h_j, the chunk's h_max) of its box), and their lowest bin, which bounds each
@@ -539,7 +551,7 @@ std::uint64_t HydroSolver::limiter_cell(int cell, const ParticleStore& gas,
     std::int64_t lowest_foreign = std::numeric_limits<std::int64_t>::max();
     if (by_signal) {
       filter(chunk, chunk.h_max, true, foreign, foreign_candidates);
-      lowest_foreign = lowest_bin_of(foreign_candidates);
+      lowest_foreign = lowest_source_bin(foreign_candidates);
     }
     bool needed = false;
     for (std::size_t i = chunk.range.begin; i < chunk.range.end && !needed; ++i)

@@ -68,6 +68,8 @@ constexpr FieldInfo kFieldTable[] = {
      false, kVelocity, "largest pair signal velocity"},
     {Field::predicted_divergence, "PredictionDivergence", ValueType::real, 1, kGas,
      OutputRule::never, false, kNone, "div v by which sleeping gas is predicted"},
+    {Field::woken_at, "WokenAt", ValueType::integer, 1, kGas, OutputRule::never, false, kNone,
+     "tick whose time-bin limiter last shortened the step (-1: never)"},
 };
 static_assert(std::size(kFieldTable) == kNumFields, "one registry line per Field");
 

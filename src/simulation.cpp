@@ -114,6 +114,8 @@ Simulation::Simulation(const Config& config, Snapshot initial, int threads)
     std::fill(store.integer(Field::time_bin).begin(), store.integer(Field::time_bin).end(), -1);
     std::fill(store.integer(Field::step_begin).begin(), store.integer(Field::step_begin).end(), 0);
   }
+  auto woken_at = state_.particles[Species::gas].integer(Field::woken_at);
+  std::fill(woken_at.begin(), woken_at.end(), -1);
   rebuild();
 }
 
@@ -404,7 +406,7 @@ Simulation::Peer& Simulation::peer_of(int rank) {
 
 // Values per particle of each phase: positions (coordinates, mass; gas under SPH also the
 // predicted velocity, bin and step start), densities (rho, h, grad-h factor,
-// div v, |curl v|, predicted entropy), bins (bin, step start, woken in the last step).
+// div v, |curl v|, predicted entropy), bins (bin, step start, tick of the last wake-up).
 std::size_t Simulation::payload_size(int phase,
                                      const std::array<std::size_t, kNumSpecies>& counts) const {
   std::size_t values = 0;
@@ -464,7 +466,7 @@ void Simulation::pack(Peer& peer, int phase) {
         } else {
           *out++ = std::bit_cast<double>(store.integer(Field::time_bin)[i]);
           *out++ = std::bit_cast<double>(store.integer(Field::step_begin)[i]);
-          *out++ = hydro->woken(cell_of_gas_[i], i) ? 1.0 : 0.0;
+          *out++ = std::bit_cast<double>(store.integer(Field::woken_at)[i]);
         }
       }
     }
@@ -504,7 +506,7 @@ std::uint64_t Simulation::unpack(Peer& peer, int phase) {
         } else {
           store.integer(Field::time_bin)[i] = std::bit_cast<std::int64_t>(*in++);
           store.integer(Field::step_begin)[i] = std::bit_cast<std::int64_t>(*in++);
-          hydro->set_copy_woken(i, *in++ != 0.0);
+          store.integer(Field::woken_at)[i] = std::bit_cast<std::int64_t>(*in++);
         }
       }
       if (!sph) continue;
@@ -814,8 +816,10 @@ std::uint64_t Simulation::time_step_cell(int c) {
 
 std::uint64_t Simulation::kick1_cell(int c) {
   const Cell& cell = cells_.cells[cells_.top_level[c]];
-  if (hydro_) apply_wake_ups(c);
-  if (cell_active_[c] == 0) return 0;
+  // A sleeper woken onto a step that starts now needs its opening kick even in a cell where
+  // no step ended now.
+  const bool woken_now = hydro_ && apply_wake_ups(c);
+  if (cell_active_[c] == 0 && !woken_now) return 0;
   const double t = timeline_.time(now_);
   std::uint64_t n = 0;
   for_each_in_cell(cell, state_.particles, [&](ParticleStore& store, std::size_t i) {
@@ -826,19 +830,19 @@ std::uint64_t Simulation::kick1_cell(int c) {
   return n;
 }
 
-void Simulation::apply_wake_ups(int c) {
+bool Simulation::apply_wake_ups(int c) {
   const Cell& cell = cells_.cells[cells_.top_level[c]];
   const int g = static_cast<int>(Species::gas);
   ParticleStore& gas = state_.particles[Species::gas];
   auto bins = gas.integer(Field::time_bin);
   auto begins = gas.integer(Field::step_begin);
-  bool changed = false;
-  hydro_->clear_woken(c);
+  auto woken_at = gas.integer(Field::woken_at);
+  bool changed = false, starts_now = false;
   for (std::size_t i = cell.begin[g]; i < cell.end[g]; ++i) {
     const int bin = hydro_->wake_bin(i);
     if (bin < 0) continue;
     changed = true;
-    hydro_->note_woken(c, i);
+    woken_at[i] = now_;       // the limiters of the next step check their gas against it
     if (begins[i] == now_) {  // active: its new step just becomes shorter
       bins[i] = bin;
       continue;
@@ -852,16 +856,18 @@ void Simulation::apply_wake_ups(int c) {
     const Tick end = (now_ / length + 1) * length;
     bins[i] = bin;
     begins[i] = end - length;
+    starts_now = starts_now || begins[i] == now_;
     const double opened_to = begins[i] == now_ ? timeline_.time(now_) : step_middle_time(gas, i);
     kick_particle(gas, i, opened_to - old_middle);
   }
-  if (!changed) return;
+  if (!changed) return false;
   Tick next = kTimelineTicks;
   for_each_in_cell(cell, state_.particles, [&](ParticleStore& store, std::size_t i) {
     next = std::min(
         next, store.integer(Field::step_begin)[i] + step_length(store.integer(Field::time_bin)[i]));
   });
   cell_next_tick_[c] = next;
+  return starts_now;
 }
 
 Tick Simulation::next_tick() const {

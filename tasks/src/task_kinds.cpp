@@ -84,8 +84,9 @@ constexpr TaskKindInfo kTaskKinds[] = {
     {TaskKind::time_stepped, "time_stepped", "hub: all cells have their new time steps", 22, true,
      0, 0, 0},
     {TaskKind::limiter, "limiter",
-     "time-bin limiter: gas whose bin exceeds its neighbours' smallest by more than 2 gets a "
-     "shorter step (sleeping particles are woken)",
+     "time-bin limiter: gas whose bin exceeds its neighbours' smallest by more than "
+     "hydro.max_bin_difference "
+     "gets a shorter step (sleeping particles are woken)",
      23, false, kTimeBins | kHydroForces,
      kPositions | kDensities | kTimeBins | kCellBoxes | kCellReach, kWakeUps},
     {TaskKind::limited, "limited", "hub: all limiters have read the time bins", 24, true, 0, 0, 0},

@@ -1,6 +1,8 @@
 """The distributed engine gives the physics of one rank: the same run on 1, 2 and 3 ranks
 (Peano-Hilbert domains, or METIS) keeps every particle once, and
   sedov:    hydro only, positions and densities agree to 1e-10 relative;
+  sleepers: the same with individual steps: the limiter and signal wake-ups wake the cold gas
+            the same way whatever the cells, chunks and domains (1 rank with other cells too);
   gravity:  a Plummer sphere's accelerations agree within the tree's force error;
   evrard:   SPH with gravity, positions, densities and accelerations close after many steps;
   failure:  an error on one rank ends every rank with one error line, no hang.
@@ -100,6 +102,42 @@ tasks: {cell_max_particles: 64}
             check(drho < 1e-10, f"{name} {snap}: densities differ by {drho:.3e}")
             check(du < 1e-10, f"{name} {snap}: internal energies differ by {du:.3e}")
     print("ok: Sedov on 2 and 3 ranks (Peano-Hilbert and METIS) = 1 rank to 1e-10")
+
+
+def case_sleepers(cwd):
+    # max_step 0.01: the cold gas sleeps on long steps until the limiter or a pair signal
+    # wakes it ahead of the shock. Which gas is woken, and when, must not depend on how the
+    # gas is cut into cells, chunks or domains (it once did, by 0.3% in the velocities here).
+    cfg = write(Path(cwd, "sedov.yaml"), UNITS + """ics: {generator: sedov, n: 16, energy: 1,
+  injection_particles: 33, pressure: 1.0e-6}
+time: {end: 0.03, max_step: 0.01}
+hydro: {gamma: 1.6666666666666667}
+gravity: {enabled: false}
+output: {times: [0.03]}
+tasks: {cell_max_particles: 64}
+""")
+    fields = ("Coordinates", "Density", "Masses", "InternalEnergy", "Velocities")
+    one, _ = run_on(1, cfg, cwd, "np1")
+    ref = load(one / "snapshot_0001.hdf5", "PartType0", fields)
+    for ranks, name, sets in [(1, "cells1000", ("tasks.cell_max_particles=1000",)),
+                              (1, "cells16", ("tasks.cell_max_particles=16",)),
+                              (2, "np2", ()), (3, "np3", ())]:
+        many, _ = run_on(ranks, cfg, cwd, name, *sets)
+        got = load(many / "snapshot_0001.hdf5", "PartType0", fields)
+        conserved(ref, got, name)
+        d = ref["Coordinates"] - got["Coordinates"]
+        d -= np.round(d)  # periodic unit box
+        dx = np.max(np.abs(d))
+        drho = np.max(np.abs(got["Density"] / ref["Density"] - 1))
+        du = np.max(np.abs(got["InternalEnergy"] - ref["InternalEnergy"])) / \
+            np.max(ref["InternalEnergy"])
+        dv = np.max(np.abs(got["Velocities"] - ref["Velocities"])) / \
+            np.max(np.abs(ref["Velocities"]))
+        print(f"{name}: max |dx| {dx:.2e}, |drho/rho| {drho:.2e}, |du|/u_max {du:.2e}, "
+              f"|dv|/v_max {dv:.2e}")
+        check(max(dx, drho, du, dv) < 1e-10, f"{name}: the run with sleepers differs from "
+              f"1 rank with 64-particle cells: {dx:.2e} {drho:.2e} {du:.2e} {dv:.2e}")
+    print("ok: Sedov with sleeping gas on other cells and on 2 and 3 ranks = 1 rank to 1e-10")
 
 
 def case_gravity(cwd):

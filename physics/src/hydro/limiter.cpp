@@ -78,6 +78,8 @@ STARDAG_HYDRO_INLINE NeighbourSignal signal_impl(const LimiterParticles& p, std:
   const std::int64_t* bins = p.time_bins.data();
   const double vxi = v[3 * i], vyi = v[3 * i + 1], vzi = v[3 * i + 2];
   const double c_i = c[i];
+  const std::int64_t* begins = p.step_begins.empty() ? nullptr : p.step_begins.data();
+  const std::int64_t source_tick = p.source_tick;
   std::int64_t lowest = kNoNeighbourBin;
   double v_sig_max = 2.0 * c_i;
   for_each_neighbour_batch<kPeriodic>(
@@ -94,6 +96,8 @@ STARDAG_HYDRO_INLINE NeighbourSignal signal_impl(const LimiterParticles& p, std:
               approach[t] = (vxi - v[3 * j]) * sep(j, 0) + (vyi - v[3 * j + 1]) * sep(j, 1) +
                             (vzi - v[3 * j + 2]) * sep(j, 2);
               cj[t] = c[j];
+              // A neighbour that gives no signal counts as c_j = 0 at rest: c_i < 2 c_i.
+              if (begins && begins[j] != source_tick) approach[t] = cj[t] = 0.0;
             }
             for (std::size_t t = 0; t < n; ++t)
               v_sig_max = std::max(

@@ -68,34 +68,25 @@ class HydroSolver {
   std::uint64_t ghost_cell(int cell, ParticleStore& gas, bool initial);
   template <typename Active>
   std::uint64_t force_cell(int cell, ParticleStore& gas, Active&& active);
-  // After time_step: per chunk of the cell, its smallest bin and whether a bin in it changed
-  // this step (a step renewed, or a wake-up in the last), which the limiters nearby read.
+  // After time_step: which gas of the cell changed its bin since the limiters last ran (its
+  // step renewed now, or the last step's limiter shortened it), and per chunk whether any did
+  // and their smallest bin, which the limiters nearby read.
   void note_bins(int cell, const ParticleStore& gas);
   // Computes, for the cell's gas, the bin the limiter imposes (see wake_bin).
   std::uint64_t limiter_cell(int cell, const ParticleStore& gas, const Timeline& timeline);
   // The bin the limiter imposes on gas particle i this step, or -1 for none.
   int wake_bin(std::size_t i) const { return wake_bins_[i]; }
-  // Kick1 applies the wake-ups of a cell: it clears the cell's record of the last step's and
-  // notes each woken particle (its chunk's bins changed, which the limiters nearby read in
-  // the next step).
-  void clear_woken(int cell) {
-    std::fill_n(chunk_woken_.begin() + first_chunk_[cell], chunk_count(cell), 0);
-  }
-  void note_woken(int cell, std::size_t i) { chunk_woken_[chunk_of(cell, i)] = 1; }
 
   const HydroCellWork& work(int cell) const { return work_[cell]; }
 
   // Distributed runs. A cell holding copies of another rank's gas gets its data from messages:
   // positions, predicted velocities and entropies and bins (then import_cell makes its chunks,
   // boxes and start bins), final densities (then import_densities its reach), new bins and
-  // whether the owner woke them in the last step (then note_bins).
+  // the tick of their last wake-up (then note_bins).
   void import_cell(int cell, const ParticleStore& gas);
   void import_densities(int cell, const ParticleStore& gas);
   std::span<double> predicted_velocities() { return predicted_velocities_; }
   std::span<double> predicted_entropies() { return predicted_entropies_; }
-  // Whether gas particle i of the cell, or another of its chunk, was woken in the last step.
-  bool woken(int cell, std::size_t i) const { return chunk_woken_[chunk_of(cell, i)] != 0; }
-  void set_copy_woken(std::size_t i, bool woken) { copy_woken_[i] = woken; }
   double h_max(int cell) const { return cell_state_[cell].h_max; }
 
   // u = A rho^(gamma-1) / (gamma-1) of gas particle i, remembered with its (A, rho): gas whose
@@ -200,9 +191,10 @@ class HydroSolver {
   std::unique_ptr<std::atomic<std::uint64_t>[]> chunk_claimed_, chunk_ready_;  // step epochs
   std::uint64_t epoch_ = 0;
   Tick now_ = 0;
-  // Per chunk, after time_step: whether a bin in it changed this step, and its smallest bin.
+  Tick previous_now_ = std::numeric_limits<Tick>::min();  // the last step's tick, if any
+  // Per chunk, after time_step: whether a bin in it changed (see note_bins), and the smallest
+  // changed bin.
   std::vector<std::uint8_t> chunk_changed_;
-  std::vector<std::uint8_t> chunk_woken_;  // per chunk: some gas in it woken in the last step
   std::vector<std::int64_t> chunk_min_bin_;
   std::vector<NodeBox> nodes_;
   std::atomic<bool> boxes_ready_{false}, reach_ready_{false}, changed_ready_{false};
@@ -213,7 +205,9 @@ class HydroSolver {
   std::vector<double> predicted_entropies_;
   std::vector<double> pressure_terms_, sound_speeds_, balsara_;
   std::vector<int> wake_bins_;
-  std::vector<std::uint8_t> copy_woken_;  // copies of other ranks' gas: woken in the last step
+  // After time_step: the bin of gas whose bin changed (see note_bins), kNoNeighbourBin for the
+  // rest; what the limiters compare with.
+  std::vector<std::int64_t> changed_bins_;
   // Per gas particle, the pair signal velocity that would wake it (set by the drift; infinite
   // for active gas), and the largest above it an active neighbour's force loop measured
   // (read and cleared by its limiter).

@@ -52,6 +52,7 @@ enum class Field : int {
   velocity_curl,         // |curl v| from the last density computation
   max_signal_velocity,   // largest pair signal velocity of the last force computation
   predicted_divergence,  // div v of the last force loop, by which the drift predicts rho and h
+  woken_at,              // tick whose limiter last shortened the gas particle's step (-1: none)
   count_                 // number of fields, keep last
 };
 inline constexpr int kNumFields = static_cast<int>(Field::count_);

@@ -124,7 +124,7 @@ class Simulation {
   std::uint64_t statistics_cell(int cell);
   std::uint64_t time_step_cell(int cell);
   std::uint64_t kick1_cell(int cell);
-  void apply_wake_ups(int cell);
+  bool apply_wake_ups(int cell);  // whether a woken particle's new step starts now
 
   bool active(const ParticleStore& store, std::size_t i) const;
   double step_middle_time(const ParticleStore& store, std::size_t i) const;

@@ -16,9 +16,13 @@ struct LimiterParticles {
   std::span<const double> positions;  // interleaved xyz, inside [0, box) if periodic
   std::span<const double> smoothing_lengths;
   std::span<const std::int64_t> time_bins;
-  // For neighbour_signal only: predicted velocities (interleaved xyz) and sound speeds.
+  // For neighbour_signal only: predicted velocities (interleaved xyz) and sound speeds, and
+  // which neighbours give signals: with step_begins, only those whose step began at
+  // source_tick (whose force loop ran then); without, all.
   std::span<const double> velocities = {};
   std::span<const double> sound_speeds = {};
+  std::span<const std::int64_t> step_begins = {};
+  std::int64_t source_tick = 0;
 };
 
 // What a sleeping particle's neighbours ask of its step: their smallest time bin and the
@@ -41,7 +45,8 @@ int min_neighbour_bin(const LimiterParticles& particles, std::size_t i,
 std::int64_t lowest_packed_bin(const LimiterParticles& particles,
                                const PackedCandidates& candidates);
 
-// The same neighbours' smallest bin and largest signal velocity with i (at least 2 c_i).
+// The same neighbours' smallest bin and the largest signal velocity of i with those that give
+// signals (see LimiterParticles; at least 2 c_i).
 NeighbourSignal neighbour_signal(const LimiterParticles& particles, std::size_t i,
                                  const CandidateList& candidates, const std::array<double, 3>& box);
 
