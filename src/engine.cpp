@@ -133,7 +133,7 @@ class SnapshotSeries {
  public:
   SnapshotSeries(std::filesystem::path directory, io::SnapshotOptions options)
       : directory_(std::move(directory)), options_(std::move(options)) {}
-  void write(const Snapshot& snapshot) {
+  void write(const SnapshotColumns& snapshot) {
     const auto path = directory_ / fmt::format("snapshot_{:04d}.hdf5", count_++);
     io::write_snapshot(path.string(), snapshot, options_);
   }
@@ -259,8 +259,8 @@ void run(const RunOptions& options) {
   TaskTraceOutput traces(out_dir / "tasks", config.every("output.task_trace"));
   const Timeline& timeline = simulation.timeline();
   // The start snapshot holds the initial conditions as given, with the accelerations of the
-  // first force computation.
-  Snapshot first = simulation.snapshot_now();
+  // first force computation: what that step may change is kept until it is written.
+  Snapshot first = simulation.start_columns();
   bool first_written = false;
 
   const auto run_start = std::chrono::steady_clock::now();
@@ -275,9 +275,8 @@ void run(const RunOptions& options) {
     if (traced) traces.write(simulation, report.step);
     if (!first_written) {
       // ... and the densities and smoothing lengths of the first density loop.
-      simulation.copy_first_forces(first);
-      snapshots.write(first);
-      first = Snapshot{};  // a whole copy of the particles: not kept for the run
+      snapshots.write(simulation.first_snapshot(first));
+      first = Snapshot{};  // not kept for the run
       first_written = true;
     }
     if (statistics)
@@ -286,8 +285,8 @@ void run(const RunOptions& options) {
                          report.totals.mass, report.active, report.wall_seconds});
     while (next_output < outputs.size() &&
            timeline.tick_of(outputs[next_output]) <= simulation.now()) {
-      Snapshot out = simulation.snapshot_now();
-      out.header.time = outputs[next_output];  // the tick is this time to rounding
+      LiveSnapshot out = simulation.snapshot_now();
+      out.set_time(outputs[next_output]);  // the tick is this time to rounding
       snapshots.write(out);
       ++next_output;
     }

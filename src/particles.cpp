@@ -143,12 +143,21 @@ void ParticleStore::select(std::span<const std::size_t> order) {
 }
 
 ParticleStore ParticleStore::output_copy(std::span<const std::size_t> order) const {
+  std::vector<Field> fields;
+  for (const FieldInfo& info : kFieldTable)
+    if (info.output != OutputRule::never) fields.push_back(info.field);
+  return output_copy(order, fields);
+}
+
+ParticleStore ParticleStore::output_copy(std::span<const std::size_t> order,
+                                         std::span<const Field> fields) const {
   ParticleStore out(species_);
   const std::size_t n = order.size();
   out.size_ = n;
   out.ids_.resize(n);
   for (std::size_t j = 0; j < n; ++j) out.ids_[j] = ids_[order[j]];
-  for (const FieldInfo& info : kFieldTable) {
+  for (const Field f : fields) {
+    const FieldInfo& info = field_info(f);
     if (!has(info.field) || info.output == OutputRule::never || info.type == ValueType::id)
       continue;
     const int c = info.components;

@@ -955,69 +955,103 @@ std::vector<std::size_t> Simulation::own_particles(Species s) const {
   return own;
 }
 
-void Simulation::copy_first_forces(Snapshot& first) const {
+namespace {
+// What the first step cannot change in a snapshot column, or sets itself (see start_columns).
+bool set_by_first_step(Field f) {
+  switch (f) {
+    case Field::coordinates:  // the first drift is over dt = 0
+    case Field::particle_ids:
+    case Field::density:  // what its force computation finds
+    case Field::smoothing_length:
+    case Field::acceleration:
+    case Field::potential:
+    case Field::time_step:
+      return true;
+    default:
+      return false;
+  }
+}
+}  // namespace
+
+Snapshot Simulation::start_columns() const {
+  const LiveSnapshot now = snapshot_now();
+  Snapshot kept;
+  kept.header = now.header();
+  std::vector<Field> fields;
+  for (const FieldInfo& info : all_fields())
+    if (info.output != OutputRule::never && !set_by_first_step(info.field))
+      fields.push_back(info.field);
+  std::vector<double> scratch;
   for (Species s : kAllSpecies) {
     const ParticleStore& store = state_.particles[s];
-    ParticleStore& out = first.particles[s];
-    const std::vector<std::size_t> own = own_particles(s);
-    if (own.size() != out.size())
-      fail("internal: the first snapshot holds {} particles of a species, the run {}", out.size(),
-           own.size());
-    for (Field f :
-         {Field::acceleration, Field::potential, Field::density, Field::smoothing_length}) {
-      if (!store.has(f) || !out.has(f)) continue;
-      const auto from = store.real(f);
-      auto to = out.real(f);
-      const int c = field_info(f).components;
-      for (std::size_t j = 0; j < own.size(); ++j)
-        for (int q = 0; q < c; ++q) to[c * j + q] = from[c * own[j] + q];
+    ParticleStore& out = kept.particles[s];
+    out = store.output_copy(own_particles(s), fields);
+    for (const Field f : fields) {
+      if (!out.has(f)) continue;
+      const auto values = now.real(s, f, scratch);
+      std::copy(values.begin(), values.end(), out.real(f).begin());
     }
-    if (hydro_ && s == Species::gas && out.size() > 0) {  // the total: gravity plus SPH
-      const auto sph = store.real(Field::hydro_acceleration);
-      auto acc = out.real(Field::acceleration);
-      for (std::size_t j = 0; j < own.size(); ++j)
-        for (int q = 0; q < 3; ++q) acc[3 * j + q] += sph[3 * own[j] + q];
-    }
-    if (!out.has(Field::time_step)) continue;
-    auto step = out.real(Field::time_step);
-    const auto bins = store.integer(Field::time_bin);
-    for (std::size_t j = 0; j < own.size(); ++j)
-      step[j] = static_cast<double>(step_length(bins[own[j]])) * timeline_.tick_length();
+  }
+  return kept;
+}
+
+LiveSnapshot::LiveSnapshot(const Simulation& simulation, const Snapshot* kept)
+    : simulation_(simulation), kept_(kept), header_(simulation.state_.header) {
+  header_.time = simulation.timeline_.time(simulation.now_);
+  if (kept_) header_ = kept_->header;
+  for (Species s : kAllSpecies) {
+    own_[static_cast<int>(s)] = simulation.own_particles(s);
+    if (kept_ && kept_->particles[s].size() != count(s))
+      fail("internal: the start snapshot holds {} particles of a species, the run {}",
+           kept_->particles[s].size(), count(s));
   }
 }
 
-Snapshot Simulation::snapshot_now() const {
-  Snapshot out;
-  out.header = state_.header;
-  const double t = timeline_.time(now_);
-  out.header.time = t;
-  for (Species s : kAllSpecies) {
-    const ParticleStore& store = state_.particles[s];
-    // Only this rank's particles, not the copies of others', and only what snapshots hold.
-    const std::vector<std::size_t> own = own_particles(s);
-    ParticleStore& copy = out.particles[s];
-    copy = store.output_copy(own);
-    if (own.empty()) continue;
-    // Acceleration is the total: gravity plus SPH.
-    auto acc = copy.real(Field::acceleration);
-    if (hydro_ && s == Species::gas) {
-      const auto sph = store.real(Field::hydro_acceleration);
-      for (std::size_t j = 0; j < own.size(); ++j)
-        for (int k = 0; k < 3; ++k) acc[3 * j + k] += sph[3 * own[j] + k];
-    }
-    auto vel = copy.real(Field::velocities);
-    auto step = copy.real(Field::time_step);
-    const auto bins = store.integer(Field::time_bin);
+bool LiveSnapshot::has(Species s, Field f) const { return simulation_.state_.particles[s].has(f); }
+
+std::span<const std::uint64_t> LiveSnapshot::ids(Species s,
+                                                 std::vector<std::uint64_t>& scratch) const {
+  const auto& own = own_[static_cast<int>(s)];
+  const auto from = simulation_.state_.particles[s].ids();
+  scratch.resize(own.size());
+  for (std::size_t j = 0; j < own.size(); ++j) scratch[j] = from[own[j]];
+  return scratch;
+}
+
+std::span<const double> LiveSnapshot::real(Species s, Field f, std::vector<double>& scratch) const {
+  const ParticleStore& store = simulation_.state_.particles[s];
+  const auto& own = own_[static_cast<int>(s)];
+  const auto c = static_cast<std::size_t>(field_info(f).components);
+  if (kept_ && !set_by_first_step(f)) return kept_->particles[s].real(f);
+  scratch.resize(c * own.size());
+  const auto from = store.real(f);
+  for (std::size_t j = 0; j < own.size(); ++j)
+    for (std::size_t k = 0; k < c; ++k) scratch[c * j + k] = from[c * own[j] + k];
+  const bool sph = simulation_.hydro_ && s == Species::gas;
+  if (f == Field::acceleration && sph) {  // the total: gravity plus SPH
+    const auto hydro = store.real(Field::hydro_acceleration);
+    for (std::size_t j = 0; j < own.size(); ++j)
+      for (int k = 0; k < 3; ++k) scratch[3 * j + k] += hydro[3 * own[j] + k];
+  } else if (f == Field::velocities) {
+    const double t = simulation_.timeline_.time(simulation_.now_);
+    const auto gravity = store.real(Field::acceleration);
     for (std::size_t j = 0; j < own.size(); ++j) {
       const std::size_t i = own[j];
-      if (!active(store, i)) {
-        const double lag = t - step_middle_time(store, i);
-        for (int k = 0; k < 3; ++k) vel[3 * j + k] += acc[3 * j + k] * lag;
+      if (simulation_.active(store, i)) continue;
+      const double lag = t - simulation_.step_middle_time(store, i);
+      for (int k = 0; k < 3; ++k) {
+        double a = gravity[3 * i + k];
+        if (sph) a += store.real(Field::hydro_acceleration)[3 * i + k];
+        scratch[3 * j + k] += a * lag;
       }
-      step[j] = static_cast<double>(step_length(bins[i])) * timeline_.tick_length();
     }
+  } else if (f == Field::time_step) {
+    const auto bins = store.integer(Field::time_bin);
+    for (std::size_t j = 0; j < own.size(); ++j)
+      scratch[j] =
+          static_cast<double>(step_length(bins[own[j]])) * simulation_.timeline_.tick_length();
   }
-  return out;
+  return scratch;
 }
 
 }  // namespace stardag

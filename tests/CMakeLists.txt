@@ -89,7 +89,7 @@ foreach(case IN ITEMS accelerations lattice plummer)
   stardag_e2e_test(gravity.${case} gravity.py ${case})
 endforeach()
 # SPH test problems against exact solutions (scripts/hydro/*.py analyse the runs).
-foreach(case IN ITEMS sod sod_lattice sedov wake_ups evrard gresho lattice_density)
+foreach(case IN ITEMS sod sod_lattice sedov wake_ups evrard gresho lattice_density start_snapshot)
   stardag_e2e_test(hydro.${case} hydro.py ${case})
 endforeach()
 set_tests_properties(hydro.sod hydro.sod_lattice hydro.evrard hydro.gresho PROPERTIES TIMEOUT 180)

@@ -32,9 +32,9 @@ struct Layout {
   std::array<std::uint64_t, kNumSpecies> max_local{};  // fixes the number of collective calls
 };
 
-Layout make_layout(const Particles& particles, MPI_Comm comm) {
+Layout make_layout(const SnapshotColumns& columns, MPI_Comm comm) {
   Layout layout;
-  for (Species s : kAllSpecies) layout.local[static_cast<int>(s)] = particles[s].size();
+  for (Species s : kAllSpecies) layout.local[static_cast<int>(s)] = columns.count(s);
   MPI_Exscan(layout.local.data(), layout.offset.data(), kNumSpecies, MPI_UINT64_T, MPI_SUM, comm);
   int rank = 0;
   MPI_Comm_rank(comm, &rank);
@@ -168,16 +168,20 @@ void write_unit_attributes(hid_t dataset, const FieldInfo& info, const Units& un
 // One registry field of one species: every rank writes its rows [offset, offset + local) of
 // the global dataset collectively, ranks without particles selecting nothing.
 void write_column(hid_t group, const std::string& group_name, const FieldInfo& info,
-                  const ParticleStore& store, const Layout& layout, const Units& units) {
+                  Species species, const SnapshotColumns& columns, const Layout& layout,
+                  const Units& units) {
   const std::string what = "writing dataset " + group_name + "/" + std::string(info.name);
-  const int s = static_cast<int>(store.species());
+  const int s = static_cast<int>(species);
   const auto comps = static_cast<hsize_t>(info.components);
   const bool is_id = info.type == ValueType::id;
   const hid_t file_type = is_id ? H5T_STD_U64LE : H5T_IEEE_F64LE;
   const hid_t mem_type = is_id ? H5T_NATIVE_UINT64 : H5T_NATIVE_DOUBLE;
   const std::size_t value_size = is_id ? sizeof(std::uint64_t) : sizeof(double);
-  const auto* data = is_id ? static_cast<const void*>(store.ids().data())
-                           : static_cast<const void*>(store.real(info.field).data());
+  std::vector<double> real_scratch;
+  std::vector<std::uint64_t> id_scratch;
+  const auto* data =
+      is_id ? static_cast<const void*>(columns.ids(species, id_scratch).data())
+            : static_cast<const void*>(columns.real(species, info.field, real_scratch).data());
   const int rank = comps == 1 ? 1 : 2;
 
   const hsize_t file_dims[2] = {layout.total[s], comps};
@@ -219,7 +223,7 @@ void write_column(hid_t group, const std::string& group_name, const FieldInfo& i
   write_unit_attributes(dataset, info, units);
 }
 
-void write_file(const std::string& file_name, const Snapshot& snapshot,
+void write_file(const std::string& file_name, const SnapshotColumns& columns,
                 const SnapshotOptions& options, const Layout& layout, MPI_Comm comm) {
   Handle access = h5::property_list(H5P_FILE_ACCESS);
   h5::check(H5Pset_fapl_mpio(access, comm, MPI_INFO_NULL), "setting up parallel HDF5");
@@ -230,17 +234,16 @@ void write_file(const std::string& file_name, const Snapshot& snapshot,
   Handle file(h5::check_id(H5Fcreate(file_name.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, access),
                            "creating file " + file_name),
               H5Fclose);
-  write_header(file, snapshot.header, layout);
+  write_header(file, columns.header(), layout);
   write_units(file, options.units);
   write_parameters(file, options.parameters);
   for (Species species : kAllSpecies) {
     if (layout.total[static_cast<int>(species)] == 0) continue;
-    const ParticleStore& store = snapshot.particles[species];
     const std::string group_name = "PartType" + std::to_string(gadget_type(species));
     Handle group = h5::create_group(file, group_name);
     for (const FieldInfo& info : all_fields()) {
-      if (!store.has(info.field) || !selected(info, options)) continue;
-      write_column(group, group_name, info, store, layout, options.units);
+      if (!columns.has(species, info.field) || !selected(info, options)) continue;
+      write_column(group, group_name, info, species, columns, layout, options.units);
     }
   }
   // Closing flushes the metadata: a full disk shows up here.
@@ -249,7 +252,7 @@ void write_file(const std::string& file_name, const Snapshot& snapshot,
 
 }  // namespace
 
-void write_snapshot(const std::string& path, const Snapshot& snapshot,
+void write_snapshot(const std::string& path, const SnapshotColumns& columns,
                     const SnapshotOptions& options, MPI_Comm comm) {
   h5::silence_errors();
   int rank = 0;
@@ -267,9 +270,9 @@ void write_snapshot(const std::string& path, const Snapshot& snapshot,
   }
   if (auto message = first_error(comm, error)) throw Error(*message);
 
-  const Layout layout = make_layout(snapshot.particles, comm);
+  const Layout layout = make_layout(columns, comm);
   try {
-    write_file(partial.string(), snapshot, options, layout, comm);
+    write_file(partial.string(), columns, options, layout, comm);
   } catch (const std::exception& e) {
     error = fmt::format("cannot write snapshot {}: {}", path, e.what());
   }

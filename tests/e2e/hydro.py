@@ -221,6 +221,43 @@ def case_evrard(cwd):
           f"to t = 3; E_therm peaks at t = {f['e_therm_peak_time']:.3f}")
 
 
+def case_start_snapshot(cwd):
+    # The start snapshot shows the ICs as given (the first step kicks the velocities and
+    # recomputes the energies before it is written) with the first density loop's densities.
+    code, _, err = run(["ic", "sedov", "--set", "n=12", "-o", "ics.hdf5"], cwd)
+    check(code == 0, f"stardag ic sedov: {err}")
+    with h5py.File(Path(cwd, "ics.hdf5"), "r+") as f:
+        g = f["PartType0"]
+        rng = np.random.default_rng(3)
+        g["Velocities"][...] = rng.normal(0.0, 0.1, g["Velocities"].shape)
+        given = {k: g[k][...] for k in ("ParticleIDs", "Coordinates", "Velocities", "Masses",
+                                        "InternalEnergy")}
+    cfg = Path(cwd, "start.yaml")
+    cfg.write_text("units: {length_cm: 1, mass_g: 1, velocity_cm_s: 1, "
+                   "gravitational_constant: 1}\nics: {file: ics.hdf5}\ntime: {end: 0.001}\n"
+                   "gravity: {enabled: false}\noutput: {directory: out, accelerations: true}\n")
+    code, _, err = run(["run", cfg, "--threads", 2], cwd)
+    check(code == 0, f"run from the IC file: {err}")
+    order = np.argsort(given["ParticleIDs"])
+    failures = []
+    with h5py.File(Path(cwd, "out", "snapshot_0000.hdf5"), "r") as f:
+        g = f["PartType0"]
+        got_order = np.argsort(g["ParticleIDs"][...])
+        for key, values in given.items():
+            if not np.array_equal(g[key][...][got_order], values[order]):
+                failures.append(f"snapshot_0000 {key} differs from the IC file's")
+        a = g["Acceleration"][...]
+        rho = g["Density"][...]
+    # ... with what the first force computation found: the hot centre pushes outwards.
+    if not np.abs(a).max() > 0.0:
+        failures.append("snapshot_0000 has no accelerations")
+    if not (rho > 0.5).all():
+        failures.append(f"snapshot_0000 densities are not the first loop's: min {rho.min()}")
+    verdict(failures)
+    print(f"ok: the start snapshot holds the IC file's particles bitwise, max |a| "
+          f"{np.abs(a).max():.3g}, density {rho.min():.4f}-{rho.max():.4f}")
+
+
 def case_gresho(cwd):
     # Six layers keep the slab (6/n thick) above a kernel diameter (about 4.5 / n).
     runs = {}

@@ -72,6 +72,14 @@ TEST(ParticleStore, OutputCopyHoldsTheWrittenFieldsOnly) {
                                                           : copy.integer(info.field).size();
     EXPECT_EQ(size, info.output == OutputRule::never ? 0u : 2u * info.components) << info.name;
   }
+  // With a list of fields, only those (and the IDs); internal ones stay out even if listed.
+  const Field fields[] = {Field::velocities, Field::entropy};
+  const ParticleStore some = gas.output_copy(order, fields);
+  ASSERT_EQ(some.size(), 2u);
+  EXPECT_EQ(some.ids()[0], 23u);
+  EXPECT_EQ(some.vec(Field::velocities, 0, 1), 31.0);
+  EXPECT_TRUE(some.real(Field::internal_energy).empty());
+  EXPECT_TRUE(some.real(Field::entropy).empty());
 }
 
 TEST(ParticleStore, AppendConcatenates) {

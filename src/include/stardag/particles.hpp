@@ -140,9 +140,11 @@ class ParticleStore {
   // Keep only the particles order[0], order[1], ... in that order.
   void select(std::span<const std::size_t> order);
   // A copy of the particles `order`, in that order, with only the fields a snapshot can hold
-  // (output rule other than never); the internal columns of the copy stay empty. Snapshots
-  // are taken this way, so that writing one costs a third of the run's memory, not all of it.
+  // (output rule other than never); the internal columns of the copy stay empty.
   ParticleStore output_copy(std::span<const std::size_t> order) const;
+  // The same with only those of `fields` (IDs always).
+  ParticleStore output_copy(std::span<const std::size_t> order,
+                            std::span<const Field> fields) const;
   // Append the particles of another store of the same species.
   void append(const ParticleStore& other);
 

@@ -30,7 +30,32 @@ struct StepReport {
   double wall_seconds = 0.0;
 };
 
+class Simulation;
+
+// This rank's particles as a snapshot at the run's current time, read from the run a column
+// at a time (see SnapshotColumns): positions drifted, velocities of particles between kicks
+// predicted to now (as Gadget-2 writes them), acceleration the total of gravity and SPH.
+// Valid until the run steps on. With `kept`, the columns it holds replace the run's own.
+class LiveSnapshot final : public SnapshotColumns {
+ public:
+  LiveSnapshot(const Simulation& simulation, const Snapshot* kept);
+  void set_time(double t) { header_.time = t; }
+  const Header& header() const override { return header_; }
+  std::size_t count(Species s) const override { return own_[static_cast<int>(s)].size(); }
+  bool has(Species s, Field f) const override;
+  std::span<const double> real(Species s, Field f, std::vector<double>& scratch) const override;
+  std::span<const std::uint64_t> ids(Species s, std::vector<std::uint64_t>& scratch) const override;
+
+ private:
+  const Simulation& simulation_;
+  const Snapshot* kept_;
+  Header header_;
+  std::array<std::vector<std::size_t>, kNumSpecies> own_;
+};
+
 class Simulation {
+  friend class LiveSnapshot;
+
  public:
   // `threads`: the worker threads the graph may use (recorded in task traces).
   Simulation(const Config& config, Snapshot initial, int threads);
@@ -47,13 +72,14 @@ class Simulation {
   bool finished() const { return now_ >= kTimelineTicks; }
   const Timeline& timeline() const { return timeline_; }
 
-  // The particles as at the current time: positions are drifted; velocities of particles
-  // between kicks are predicted to now (as Gadget-2 writes them).
-  Snapshot snapshot_now() const;
-  // Writes into `first`, a snapshot_now() taken before the first step, what that step's force
-  // computation found (acceleration, potential, step, density, smoothing length), without
-  // a second whole copy of the particles.
-  void copy_first_forces(Snapshot& first) const;
+  // The particles as at the current time (see LiveSnapshot).
+  LiveSnapshot snapshot_now() const { return LiveSnapshot(*this, nullptr); }
+  // The start snapshot shows the initial conditions as given, with what the first step's force
+  // computation finds (densities, smoothing lengths, accelerations, potentials, steps). Before
+  // that step, start_columns() copies the columns the step may change (velocities, energies...:
+  // all but those and the positions and IDs); after it, first_snapshot(kept) is the snapshot.
+  Snapshot start_columns() const;
+  LiveSnapshot first_snapshot(const Snapshot& kept) const { return LiveSnapshot(*this, &kept); }
   const Snapshot& state() const { return state_; }
   const tasks::TaskGraph& graph() const { return *graph_; }
   const CellTree& cells() const { return cells_; }

@@ -19,8 +19,13 @@ struct SnapshotOptions {
   std::map<std::string, std::string> parameters;  // resolved config, one attribute per key
 };
 
-// Writes through partial_path(path) and renames when complete. Collective over `comm`.
-void write_snapshot(const std::string& path, const Snapshot& snapshot,
+// Writes through partial_path(path) and renames when complete, reading one column at a time.
+// Collective over `comm`.
+void write_snapshot(const std::string& path, const SnapshotColumns& columns,
                     const SnapshotOptions& options, MPI_Comm comm = MPI_COMM_WORLD);
+inline void write_snapshot(const std::string& path, const Snapshot& snapshot,
+                           const SnapshotOptions& options, MPI_Comm comm = MPI_COMM_WORLD) {
+  write_snapshot(path, StoredColumns(snapshot), options, comm);
+}
 
 }  // namespace stardag::io
