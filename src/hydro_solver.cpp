@@ -203,18 +203,27 @@ double box_gap2(const hydro::CandidateCell& a, const std::array<double, 3>& cent
   return gap2;
 }
 
+// With a relative margin far above rounding: the boxes' centres and half widths are rounded,
+// and a candidate too many costs only a box test in the loops.
 double reach2(double radius, double h_max, bool with_reach) {
   const double reach = with_reach ? std::max(radius, h_max) : radius;
-  return reach * reach;
+  return reach * reach * (1.0 + 1e-9);
 }
 
 }  // namespace
 
 void HydroSolver::gather(int cell, double radius, bool with_reach, hydro::CandidateList& out,
                          std::vector<int>* chunk_ids, bool only_changed) const {
+  const CellState& self = cell_state_[cell];
+  gather_around(self.centre, self.half_width, radius, with_reach, out, chunk_ids, only_changed);
+}
+
+void HydroSolver::gather_around(const std::array<double, 3>& centre,
+                                const std::array<double, 3>& half_width, double radius,
+                                bool with_reach, hydro::CandidateList& out,
+                                std::vector<int>* chunk_ids, bool only_changed) const {
   out.clear();
   if (chunk_ids) chunk_ids->clear();
-  const CellState& self = cell_state_[cell];
   const hydro::MinimumImage image(box_);
   // Depth first through the cell tree, children in key order: the leaves come out in
   // Peano-Hilbert order, the same for every thread count.
@@ -228,14 +237,13 @@ void HydroSolver::gather(int cell, double radius, bool with_reach, hydro::Candid
     hydro::CandidateCell bounds;
     bounds.centre = node.centre;
     bounds.half_width = node.half_width;
-    if (box_gap2(bounds, self.centre, self.half_width, image) >=
-        reach2(radius, node.h_max, with_reach))
+    if (box_gap2(bounds, centre, half_width, image) >= reach2(radius, node.h_max, with_reach))
       continue;
     if (const int leaf = leaf_of_node_[n]; leaf >= 0) {
       const auto& chunks = cell_state_[leaf].chunks;
       for (std::size_t k = 0; k < chunks.size(); ++k)
         if ((!only_changed || chunk_changed_[first_chunk_[leaf] + static_cast<int>(k)]) &&
-            box_gap2(chunks[k], self.centre, self.half_width, image) <
+            box_gap2(chunks[k], centre, half_width, image) <
                 reach2(radius, chunks[k].h_max, with_reach)) {
           out.push_back(chunks[k]);
           if (chunk_ids) chunk_ids->push_back(first_chunk_[leaf] + static_cast<int>(k));

@@ -157,6 +157,16 @@ class HydroSolver {
   // numbers in `chunk_ids`; with `only_changed`, only chunks whose bins changed this step).
   void gather(int cell, double radius, bool with_reach, physics::hydro::CandidateList& out,
               std::vector<int>* chunk_ids = nullptr, bool only_changed = false) const;
+  // The same around the box of some of its particles (centre, half widths).
+  void gather_around(const std::array<double, 3>& centre, const std::array<double, 3>& half_width,
+                     double radius, bool with_reach, physics::hydro::CandidateList& out,
+                     std::vector<int>* chunk_ids = nullptr, bool only_changed = false) const;
+  // The box of the particles `active` picks among a cell's gas (a cell's active particles are
+  // often a corner of it: their candidates are fewer than the whole cell's).
+  template <typename Active>
+  static void active_box(physics::hydro::IndexRange range, std::span<const double> positions,
+                         Active&& active, std::array<double, 3>& centre,
+                         std::array<double, 3>& half_width);
   // The pressures, sound speeds and Balsara factors of a chunk (global chunk number), made
   // by whichever force task first needs them this step: a pure function of the chunk's final
   // densities and predicted entropies, so the result is the same whoever computes it, and
@@ -262,6 +272,25 @@ void HydroSolver::box_chunks(int cell, const ParticleStore& gas, Each&& each) {
 }
 
 template <typename Active>
+void HydroSolver::active_box(physics::hydro::IndexRange range, std::span<const double> positions,
+                             Active&& active, std::array<double, 3>& centre,
+                             std::array<double, 3>& half_width) {
+  constexpr double kHuge = std::numeric_limits<double>::max();
+  std::array<double, 3> lo{kHuge, kHuge, kHuge}, hi{-kHuge, -kHuge, -kHuge};
+  for (std::size_t i = range.begin; i < range.end; ++i) {
+    if (!active(i)) continue;
+    for (int k = 0; k < 3; ++k) {
+      lo[k] = std::min(lo[k], positions[3 * i + k]);
+      hi[k] = std::max(hi[k], positions[3 * i + k]);
+    }
+  }
+  for (int k = 0; k < 3; ++k) {
+    centre[k] = 0.5 * (lo[k] + hi[k]);
+    half_width[k] = 0.5 * (hi[k] - lo[k]);
+  }
+}
+
+template <typename Active>
 void HydroSolver::pack(const physics::hydro::CandidateCell& chunk, Active&& active, double radius,
                        bool with_reach, const physics::hydro::CandidateList& near,
                        const ParticleStore& gas, physics::hydro::PackedCandidates& out) const {
@@ -343,7 +372,9 @@ std::uint64_t HydroSolver::density_cell(int cell, ParticleStore& gas, Active&& a
   physics::hydro::CandidateList near;
   physics::hydro::PackedCandidates candidates;
   physics::hydro::NeighbourCache cache;
-  gather(cell, radius, false, near);
+  std::array<double, 3> centre, half_width;
+  active_box(range, gas.real(Field::coordinates), active, centre, half_width);
+  gather_around(centre, half_width, radius, false, near);
   const physics::hydro::DensityParticles particles = density_particles(gas);
   for (const physics::hydro::CandidateCell& chunk : state.chunks) {
     double chunk_radius = 0.0;
@@ -400,7 +431,9 @@ std::uint64_t HydroSolver::force_cell(int cell, ParticleStore& gas, Active&& act
   physics::hydro::CandidateList near;
   physics::hydro::PackedCandidates candidates;
   std::vector<int> chunk_ids;
-  gather(cell, radius, true, near, &chunk_ids);
+  std::array<double, 3> centre, half_width;
+  active_box(range, gas.real(Field::coordinates), active, centre, half_width);
+  gather_around(centre, half_width, radius, true, near, &chunk_ids);
   for (const int chunk : chunk_ids) ensure_force_inputs(chunk, gas);
   // Sleeping neighbours learn the signal velocities of their pairs (see limiter_cell).
   const physics::hydro::SleeperSignals sleepers{sleeper_thresholds_, sleeper_signals_};
