@@ -260,7 +260,7 @@ void run(const RunOptions& options) {
   const Timeline& timeline = simulation.timeline();
   // The start snapshot holds the initial conditions as given, with the accelerations of the
   // first force computation: what that step may change is kept until it is written.
-  Snapshot first = simulation.start_columns();
+  Snapshot first = simulation.start_columns(snapshot_options.physics);
   bool first_written = false;
 
   const auto run_start = std::chrono::steady_clock::now();

@@ -93,7 +93,13 @@ std::span<const FieldInfo> all_fields() { return kFieldTable; }
 ParticleStore::ParticleStore(Species species) : species_(species) {}
 
 bool ParticleStore::has(Field f) const {
-  return (field_info(f).species & species_bit(species_)) != 0;
+  return (field_info(f).species & species_bit(species_)) != 0 && !((dropped_ >> index(f)) & 1u);
+}
+
+void ParticleStore::drop(Field f) {
+  dropped_ |= std::uint64_t{1} << index(f);
+  std::vector<double>().swap(real_[index(f)]);
+  std::vector<std::int64_t>().swap(integer_[index(f)]);
 }
 
 void ParticleStore::resize(std::size_t n) {
@@ -181,13 +187,19 @@ void ParticleStore::append(const ParticleStore& other) {
     if (!has(info.field) || info.type != ValueType::integer) continue;
     auto& column = integer_[index(info.field)];
     const auto& more = other.integer_[index(info.field)];
-    column.insert(column.end(), more.begin(), more.end());
+    if (!other.has(info.field))  // dropped there: zeros, so the columns keep their sizes
+      column.resize(column.size() + other.size_, 0);
+    else
+      column.insert(column.end(), more.begin(), more.end());
   }
   for (const FieldInfo& info : kFieldTable) {
     if (!has(info.field) || info.type != ValueType::real) continue;
     auto& column = real_[index(info.field)];
     const auto& more = other.real_[index(info.field)];
-    column.insert(column.end(), more.begin(), more.end());
+    if (!other.has(info.field))
+      column.resize(column.size() + other.size_ * static_cast<std::size_t>(info.components), 0.0);
+    else
+      column.insert(column.end(), more.begin(), more.end());
   }
   size_ += other.size_;
 }

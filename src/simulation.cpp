@@ -116,6 +116,11 @@ Simulation::Simulation(const Config& config, Snapshot initial, int threads)
   }
   auto woken_at = state_.particles[Species::gas].integer(Field::woken_at);
   std::fill(woken_at.begin(), woken_at.end(), -1);
+  // The gas's cooling and star-formation columns serve no module yet, and snapshots hold
+  // them only with that physics on: freed (32 bytes per particle).
+  for (const Field f : {Field::electron_abundance, Field::neutral_hydrogen_abundance,
+                        Field::star_formation_rate, Field::metallicity})
+    state_.particles[Species::gas].drop(f);
   rebuild();
 }
 
@@ -973,13 +978,14 @@ bool set_by_first_step(Field f) {
 }
 }  // namespace
 
-Snapshot Simulation::start_columns() const {
+Snapshot Simulation::start_columns(bool with_physics_fields) const {
   const LiveSnapshot now = snapshot_now();
   Snapshot kept;
   kept.header = now.header();
   std::vector<Field> fields;
   for (const FieldInfo& info : all_fields())
-    if (info.output != OutputRule::never && !set_by_first_step(info.field))
+    if (info.output != OutputRule::never && !set_by_first_step(info.field) &&
+        (with_physics_fields || info.output != OutputRule::physics))
       fields.push_back(info.field);
   std::vector<double> scratch;
   for (Species s : kAllSpecies) {
@@ -1022,7 +1028,8 @@ std::span<const double> LiveSnapshot::real(Species s, Field f, std::vector<doubl
   const ParticleStore& store = simulation_.state_.particles[s];
   const auto& own = own_[static_cast<int>(s)];
   const auto c = static_cast<std::size_t>(field_info(f).components);
-  if (kept_ && !set_by_first_step(f)) return kept_->particles[s].real(f);
+  if (kept_ && !set_by_first_step(f) && kept_->particles[s].real(f).size() == c * own.size())
+    return kept_->particles[s].real(f);
   scratch.resize(c * own.size());
   const auto from = store.real(f);
   for (std::size_t j = 0; j < own.size(); ++j)

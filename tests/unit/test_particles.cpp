@@ -82,6 +82,31 @@ TEST(ParticleStore, OutputCopyHoldsTheWrittenFieldsOnly) {
   EXPECT_TRUE(some.real(Field::entropy).empty());
 }
 
+TEST(ParticleStore, DroppedColumnsStayOutOfEveryOperation) {
+  ParticleStore gas(Species::gas);
+  gas.resize(3);
+  ASSERT_TRUE(gas.has(Field::metallicity));
+  gas.drop(Field::metallicity);
+  EXPECT_FALSE(gas.has(Field::metallicity));
+  EXPECT_TRUE(gas.has(Field::density));
+  gas.resize(5);
+  const std::size_t order[] = {4, 0};
+  gas.select(order);
+  EXPECT_EQ(gas.size(), 2u);
+  EXPECT_EQ(gas.real(Field::density).size(), 2u);
+  const ParticleStore copy = gas.output_copy(order);
+  EXPECT_FALSE(copy.has(Field::metallicity) && !copy.real(Field::metallicity).empty());
+  ParticleStore more(Species::gas);
+  more.resize(4);
+  gas.append(more);  // the other store still has the column: this one keeps without it
+  EXPECT_EQ(gas.size(), 6u);
+  EXPECT_FALSE(gas.has(Field::metallicity));
+  EXPECT_EQ(gas.real(Field::density).size(), 6u);
+  more.append(gas);  // and the other way: zeros where the column was dropped
+  EXPECT_EQ(more.size(), 10u);
+  EXPECT_EQ(more.real(Field::metallicity).size(), 10u);
+}
+
 TEST(ParticleStore, AppendConcatenates) {
   ParticleStore a(Species::stars), b(Species::stars);
   a.resize(2);

@@ -107,8 +107,12 @@ class ParticleStore {
 
   Species species() const { return species_; }
   std::size_t size() const { return size_; }
+  // Whether the species carries the field (and it was not dropped).
   bool has(Field f) const;
   void resize(std::size_t n);
+  // Frees a column the run has no use for: has(f) is false from then on, so that no copy,
+  // sort or exchange keeps it.
+  void drop(Field f);
 
   // Inline: the per-particle loops of the step (drift, kicks, statistics) call these for
   // every particle. Asserts that the species has the field and that it is of the type.
@@ -152,6 +156,8 @@ class ParticleStore {
   static std::size_t index(Field f) { return static_cast<std::size_t>(f); }
   Species species_;
   std::size_t size_ = 0;
+  std::uint64_t dropped_ = 0;  // bit per Field
+  static_assert(kNumFields <= 64);
   std::array<std::vector<double>, kNumFields> real_;
   std::array<std::vector<std::int64_t>, kNumFields> integer_;
   std::vector<std::uint64_t> ids_;

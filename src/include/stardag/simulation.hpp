@@ -77,8 +77,10 @@ class Simulation {
   // The start snapshot shows the initial conditions as given, with what the first step's force
   // computation finds (densities, smoothing lengths, accelerations, potentials, steps). Before
   // that step, start_columns() copies the columns the step may change (velocities, energies...:
-  // all but those and the positions and IDs); after it, first_snapshot(kept) is the snapshot.
-  Snapshot start_columns() const;
+  // all but those and the positions and IDs; the cooling and star-formation ones only
+  // `with_physics_fields`, as the snapshots hold them); after it, first_snapshot(kept) is the
+  // snapshot.
+  Snapshot start_columns(bool with_physics_fields) const;
   LiveSnapshot first_snapshot(const Snapshot& kept) const { return LiveSnapshot(*this, &kept); }
   const Snapshot& state() const { return state_; }
   const tasks::TaskGraph& graph() const { return *graph_; }
