@@ -59,6 +59,18 @@ def conserved(ref, got, name):
           f"{name}: total mass differs")
 
 
+def hydro_differences(ref, got):
+    """Largest differences of two runs of one periodic unit box: positions (minimum image),
+    relative densities, and internal energies relative to the largest."""
+    d = ref["Coordinates"] - got["Coordinates"]
+    d -= np.round(d)
+    dx = np.max(np.abs(d))
+    drho = np.max(np.abs(got["Density"] / ref["Density"] - 1))
+    du = np.max(np.abs(got["InternalEnergy"] - ref["InternalEnergy"])) / \
+        np.max(ref["InternalEnergy"])
+    return dx, drho, du
+
+
 def against_one_rank(cfg, cwd, fields):
     """Runs cfg on 1 rank, then yields (ranks, 1-rank fields, fields) for runs on 2 and 3
     ranks, each already checked to conserve the particles."""
@@ -90,12 +102,7 @@ tasks: {cell_max_particles: 64}
             ref = load(one / snap, "PartType0", fields)
             got = load(many / snap, "PartType0", fields)
             conserved(ref, got, f"{name} {snap}")
-            d = ref["Coordinates"] - got["Coordinates"]
-            d -= np.round(d)  # periodic unit box
-            dx = np.max(np.abs(d))
-            drho = np.max(np.abs(got["Density"] / ref["Density"] - 1))
-            du = np.max(np.abs(got["InternalEnergy"] - ref["InternalEnergy"])) / \
-                np.max(ref["InternalEnergy"])
+            dx, drho, du = hydro_differences(ref, got)
             print(f"{name} {snap}: max |dx| {dx:.2e}, max |drho/rho| {drho:.2e}, "
                   f"max |du|/u_max {du:.2e}")
             check(dx < 1e-10, f"{name} {snap}: positions differ by {dx:.3e}")
@@ -125,12 +132,7 @@ tasks: {cell_max_particles: 64}
         many, _ = run_on(ranks, cfg, cwd, name, *sets)
         got = load(many / "snapshot_0001.hdf5", "PartType0", fields)
         conserved(ref, got, name)
-        d = ref["Coordinates"] - got["Coordinates"]
-        d -= np.round(d)  # periodic unit box
-        dx = np.max(np.abs(d))
-        drho = np.max(np.abs(got["Density"] / ref["Density"] - 1))
-        du = np.max(np.abs(got["InternalEnergy"] - ref["InternalEnergy"])) / \
-            np.max(ref["InternalEnergy"])
+        dx, drho, du = hydro_differences(ref, got)
         dv = np.max(np.abs(got["Velocities"] - ref["Velocities"])) / \
             np.max(np.abs(ref["Velocities"]))
         print(f"{name}: max |dx| {dx:.2e}, |drho/rho| {drho:.2e}, |du|/u_max {du:.2e}, "
