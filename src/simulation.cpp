@@ -1042,13 +1042,14 @@ std::span<const double> LiveSnapshot::real(Species s, Field f, std::vector<doubl
   } else if (f == Field::velocities) {
     const double t = simulation_.timeline_.time(simulation_.now_);
     const auto gravity = store.real(Field::acceleration);
+    const auto hydro = sph ? store.real(Field::hydro_acceleration) : std::span<const double>{};
     for (std::size_t j = 0; j < own.size(); ++j) {
       const std::size_t i = own[j];
       if (simulation_.active(store, i)) continue;
       const double lag = t - simulation_.step_middle_time(store, i);
       for (int k = 0; k < 3; ++k) {
         double a = gravity[3 * i + k];
-        if (sph) a += store.real(Field::hydro_acceleration)[3 * i + k];
+        if (sph) a += hydro[3 * i + k];
         scratch[3 * j + k] += a * lag;
       }
     }

@@ -161,8 +161,8 @@ class HydroSolver {
   void gather_around(const std::array<double, 3>& centre, const std::array<double, 3>& half_width,
                      double radius, bool with_reach, physics::hydro::CandidateList& out,
                      std::vector<int>* chunk_ids = nullptr, bool only_changed = false) const;
-  // The box of the particles `active` picks among a cell's gas (a cell's active particles are
-  // often a corner of it: their candidates are fewer than the whole cell's).
+  // The box of the particles `active` picks in `range` (a cell's or a chunk's: a cell's active
+  // particles are often a corner of it, with fewer candidates than the whole cell).
   template <typename Active>
   static void active_box(physics::hydro::IndexRange range, std::span<const double> positions,
                          Active&& active, std::array<double, 3>& centre,
@@ -295,20 +295,8 @@ void HydroSolver::pack(const physics::hydro::CandidateCell& chunk, Active&& acti
                        bool with_reach, const physics::hydro::CandidateList& near,
                        const ParticleStore& gas, physics::hydro::PackedCandidates& out) const {
   const auto pos = gas.real(Field::coordinates);
-  constexpr double kHuge = std::numeric_limits<double>::max();
-  std::array<double, 3> lo{kHuge, kHuge, kHuge}, hi{-kHuge, -kHuge, -kHuge};
-  for (std::size_t i = chunk.range.begin; i < chunk.range.end; ++i) {
-    if (!active(i)) continue;
-    for (int k = 0; k < 3; ++k) {
-      lo[k] = std::min(lo[k], pos[3 * i + k]);
-      hi[k] = std::max(hi[k], pos[3 * i + k]);
-    }
-  }
   std::array<double, 3> centre{}, half_width{};
-  for (int k = 0; k < 3; ++k) {
-    centre[k] = 0.5 * (lo[k] + hi[k]);
-    half_width[k] = 0.5 * (hi[k] - lo[k]);
-  }
+  active_box(chunk.range, pos, active, centre, half_width);
   out.pack(near, centre, half_width, radius, with_reach, pos,
            with_reach ? gas.real(Field::smoothing_length) : std::span<const double>{},
            physics::hydro::MinimumImage(box_));
