@@ -89,10 +89,12 @@ foreach(case IN ITEMS accelerations lattice plummer)
   stardag_e2e_test(gravity.${case} gravity.py ${case})
 endforeach()
 # SPH test problems against exact solutions (scripts/hydro/*.py analyse the runs).
-foreach(case IN ITEMS sod sod_lattice sedov wake_ups evrard gresho lattice_density start_snapshot)
+foreach(case IN ITEMS sod sod_lattice sedov wake_ups evrard gresho lattice_density start_snapshot
+                     swift_layout)
   stardag_e2e_test(hydro.${case} hydro.py ${case})
 endforeach()
-set_tests_properties(hydro.sod hydro.sod_lattice hydro.evrard hydro.gresho PROPERTIES TIMEOUT 180)
+set_tests_properties(hydro.sod hydro.sod_lattice hydro.evrard hydro.gresho hydro.swift_layout
+                     PROPERTIES TIMEOUT 180)
 set_tests_properties(hydro.sedov PROPERTIES TIMEOUT 240)
 set_tests_properties(hydro.lattice_density PROPERTIES TIMEOUT 120)
 set_property(TEST engine.task_traces APPEND PROPERTY ENVIRONMENT "MPIEXEC=${MPIEXEC_EXECUTABLE}")

@@ -17,6 +17,10 @@ Figures (printed as one JSON object):
   peak_radius_fit       the same refined by a parabola through that bin and its neighbours
   peak_radius_error     peak_radius / R - 1 (and peak_radius_fit_error)
   peak_density          the highest binned density (exact: (gamma+1)/(gamma-1) rho0 = 4)
+  peak_radius_fixed_bins, peak_radius_fixed_bins_error
+                        the peak with bins of fixed width 0.01 from r = 0, as SWIFT's
+                        SedovBlast_3D/plotSolution.py bins (its 3.6% at 64^3 is the bin
+                        centred on 0.335); resolution 3% of R at t = 0.05
   l1_density            mean over bins inside 1.5 R of |rho_bin - rho_exact|, the exact
                         profile averaged over each bin (volume-weighted)
   energy                from statistics.csv: E(0), E at the snapshot and at the end, and
@@ -43,6 +47,7 @@ SedovSolution = exact_module("sedov").SedovSolution
 
 CENTRE = (0.5, 0.5, 0.5)
 SUBSAMPLES = 32
+FIXED_BIN_WIDTH = 0.01  # SWIFT's example analysis bins r in [0, 0.49] by 0.01
 
 
 def setup(snap):
@@ -121,6 +126,9 @@ def analyse(output_dir, snapshot=None):
         if a < 0:
             fit = float(np.clip(-b / (2 * a), xs[0], xs[-1]))
     in_peak = (r >= edges[k]) & (r < edges[k + 1])
+    fixed_edges = np.arange(0.0, 0.5, FIXED_BIN_WIDTH)
+    fixed_rho, _ = bin_means(r, rho, fixed_edges)
+    fixed_peak = float(0.5 * (fixed_edges[:-1] + fixed_edges[1:])[int(np.nanargmax(fixed_rho))])
 
     directional = {}
     cosine = np.abs(snap.offsets(CENTRE)).max(axis=1) / np.maximum(r, 1e-300)
@@ -147,6 +155,8 @@ def analyse(output_dir, snapshot=None):
         "peak_radius_error": float(peak / R - 1.0),
         "peak_radius_fit": float(fit),
         "peak_radius_fit_error": float(fit / R - 1.0),
+        "peak_radius_fixed_bins": fixed_peak,
+        "peak_radius_fixed_bins_error": fixed_peak / R - 1.0,
         "peak_density": float(rho_bin[k]),
         "peak_density_exact": exact.post_shock(t, energy, rho0)[0],
         "smoothing_length_at_peak": float(np.mean(h[in_peak])),

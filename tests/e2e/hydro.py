@@ -12,6 +12,10 @@
                    start of their new step: total energy kept to 2e-4 on synchronised rows
                    (a double opening kick of those gave 6.7e-4; with every wake-up right
                    5.4e-5, as without wake-ups);
+  swift_layout     Sod tube from an IC file laid out as SWIFT's SodShock_3D example writes
+                   it (3-vector BoxSize, single-precision columns, unsigned 64-bit IDs, an
+                   unknown dataset; glasses at n = 48): box and IDs from the file, plateaus
+                   within 3%, shock within one smoothing length;
   evrard           Evrard collapse of 2176 particles to t = 3: start energies as expected,
                    total energy kept to 1%, thermal energy peaking between t = 0.8 and 1.3;
   gresho           Gresho-Chan vortex at n = 16 and 32 to t = 1: L1(v_phi) falls with n;
@@ -256,6 +260,88 @@ def case_start_snapshot(cwd):
     verdict(failures)
     print(f"ok: the start snapshot holds the IC file's particles bitwise, max |a| "
           f"{np.abs(a).max():.3g}, density {rho.min():.4f}-{rho.max():.4f}")
+
+
+def swift_layout_sod(cwd, dense, sparse, path):
+    """A Sod IC file laid out as SWIFT's SodShock_3D example writes it: two unit glass cubes
+    scaled by 0.5 and each repeated twice along x (the dense one on [0, 1), the sparse one on
+    [1, 2)), BoxSize the 3-vector [2, 0.5, 0.5], single-precision masses, velocities,
+    energies and smoothing lengths (0.3 of the glass's, as a rough first guess), 64-bit
+    unsigned IDs, a Dimension attribute, a Units group and a dataset stardag does not know.
+    Returns the particle count."""
+    parts = []
+    for glass, rho, pressure, x0 in ((dense, 1.0, 1.0, 0.0), (sparse, 0.125, 0.1, 1.0)):
+        with h5py.File(glass, "r") as f:
+            x = 0.5 * f["PartType0/Coordinates"][...]
+            h = 0.3 * 0.5 * f["PartType0/SmoothingLength"][...]
+        x = np.vstack([x, x + [0.5, 0.0, 0.0]]) + [x0, 0.0, 0.0]
+        n = len(x)
+        parts.append((x, np.concatenate([h, h]), np.full(n, rho * 0.25 / n),
+                      np.full(n, pressure / (rho * (5.0 / 3.0 - 1.0)))))
+    x, h, m, u = (np.concatenate(c) for c in zip(*parts))
+    n = len(x)
+    with h5py.File(path, "w") as f:
+        header = f.create_group("Header")
+        header.attrs["BoxSize"] = [2.0, 0.5, 0.5]
+        header.attrs["NumPart_Total"] = [n, 0, 0, 0, 0, 0]
+        header.attrs["NumPart_Total_HighWord"] = [0] * 6
+        header.attrs["NumPart_ThisFile"] = [n, 0, 0, 0, 0, 0]
+        header.attrs["Time"] = 0.0
+        header.attrs["NumFilesPerSnapshot"] = 1
+        header.attrs["MassTable"] = [0.0] * 6
+        header.attrs["Flag_Entropy_ICs"] = 0
+        header.attrs["Dimension"] = 3
+        units = f.create_group("Units")
+        for name in ("length in cgs (U_L)", "mass in cgs (U_M)", "time in cgs (U_t)"):
+            units.attrs[f"Unit {name}"] = 1.0
+        gas = f.create_group("PartType0")
+        gas.create_dataset("Coordinates", data=x, dtype="d")
+        gas.create_dataset("Velocities", data=np.zeros((n, 3)), dtype="f")
+        gas.create_dataset("MagneticFluxDensity", data=np.zeros((n, 3)), dtype="f")
+        gas.create_dataset("Masses", data=m, dtype="f")
+        gas.create_dataset("SmoothingLength", data=h, dtype="f")
+        gas.create_dataset("InternalEnergy", data=u, dtype="f")
+        gas.create_dataset("ParticleIDs", data=np.arange(1, n + 1), dtype="u8")
+    return n
+
+
+def case_swift_layout(cwd):
+    # The Sod tube from an IC file as SWIFT's example makes it (glasses of 24^3 and 12^3, so
+    # n = 48 per unit length on the dense side), run as a user would: the box, masses and IDs
+    # come from the file, and the profile must match the exact solution as the generator's
+    # glass tube does (n = 48 there: post-shock -2.1% / -1.2%, left star -2.3% / -2.9%).
+    for n, name in ((24, "dense.hdf5"), (12, "sparse.hdf5")):
+        code, _, err = run(["ic", "uniform", "--set", f"n={n}", "--set", "arrangement=glass",
+                            "-o", name], cwd)
+        check(code == 0, f"stardag ic uniform (glass): {err}")
+    count = swift_layout_sod(cwd, Path(cwd, "dense.hdf5"), Path(cwd, "sparse.hdf5"),
+                             Path(cwd, "sod_swift.hdf5"))
+    cfg = Path(cwd, "sod_swift.yaml")
+    cfg.write_text("ics: {file: sod_swift.hdf5}\ntime: {end: 0.2, max_step: 0.01}\n"
+                   "hydro: {gamma: 1.6666666666666667}\ngravity: {enabled: false}\n"
+                   "output: {directory: out, times: [0.2]}\n")
+    code, _, err = run(["run", cfg, "--threads", 2], cwd, timeout=240)
+    check(code == 0, f"run from the SWIFT-layout file: {err}")
+    f = sod.analyse(Path(cwd, "out"))
+    report("sod SWIFT layout n=48", f)
+    failures = []
+    with h5py.File(Path(cwd, "out", "snapshot_0001.hdf5"), "r") as snap:
+        box = np.atleast_1d(snap["Header"].attrs["BoxSize"])
+        ids = np.sort(snap["PartType0/ParticleIDs"][...])
+    if not np.allclose(box, [2.0, 0.5, 0.5]):
+        failures.append(f"snapshot BoxSize {box}, the file's is [2, 0.5, 0.5]")
+    if not np.array_equal(ids, np.arange(1, count + 1)):
+        failures.append("snapshot IDs are not the file's 1..N")
+    if abs(f["n"] - 48.0) > 1e-3:
+        failures.append(f"dense spacing from the masses gives n = {f['n']}, not 48")
+    failures += sod_plateau_failures("n=48", f, ("post_shock", "left_star"))
+    if not abs(f["shock_offset"]) < f["shock_smoothing_length"]:
+        failures.append(f"shock offset {f['shock_offset']:+.4f} exceeds h = "
+                        f"{f['shock_smoothing_length']:.4f}")
+    verdict(failures)
+    print(f"ok: Sod from a SWIFT-layout file ({count} particles): post-shock rho "
+          f"{f['post_shock']['density_error']:+.2%}, P {f['post_shock']['pressure_error']:+.2%}, "
+          f"left star rho {f['left_star']['density_error']:+.2%}, L1 {f['l1_density']:.4f}")
 
 
 def case_gresho(cwd):
