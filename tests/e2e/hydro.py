@@ -262,7 +262,7 @@ def case_start_snapshot(cwd):
           f"{np.abs(a).max():.3g}, density {rho.min():.4f}-{rho.max():.4f}")
 
 
-def swift_layout_sod(cwd, dense, sparse, path):
+def swift_layout_sod(dense, sparse, path):
     """A Sod IC file laid out as SWIFT's SodShock_3D example writes it: two unit glass cubes
     scaled by 0.5 and each repeated twice along x (the dense one on [0, 1), the sparse one on
     [1, 2)), BoxSize the 3-vector [2, 0.5, 0.5], single-precision masses, velocities,
@@ -314,13 +314,13 @@ def case_swift_layout(cwd):
         code, _, err = run(["ic", "uniform", "--set", f"n={n}", "--set", "arrangement=glass",
                             "-o", name], cwd)
         check(code == 0, f"stardag ic uniform (glass): {err}")
-    count = swift_layout_sod(cwd, Path(cwd, "dense.hdf5"), Path(cwd, "sparse.hdf5"),
+    count = swift_layout_sod(Path(cwd, "dense.hdf5"), Path(cwd, "sparse.hdf5"),
                              Path(cwd, "sod_swift.hdf5"))
     cfg = Path(cwd, "sod_swift.yaml")
     cfg.write_text("ics: {file: sod_swift.hdf5}\ntime: {end: 0.2, max_step: 0.01}\n"
                    "hydro: {gamma: 1.6666666666666667}\ngravity: {enabled: false}\n"
                    "output: {directory: out, times: [0.2]}\n")
-    code, _, err = run(["run", cfg, "--threads", 2], cwd, timeout=240)
+    code, _, err = run(["run", cfg, "--threads", 2], cwd)
     check(code == 0, f"run from the SWIFT-layout file: {err}")
     f = sod.analyse(Path(cwd, "out"))
     report("sod SWIFT layout n=48", f)
