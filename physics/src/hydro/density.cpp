@@ -122,8 +122,7 @@ STARDAG_HYDRO_INLINE DensitySums sums_impl(const DensityParticles& p, std::size_
                            accumulate<kPeriodic>(p, sep, i, hinv, h2, js, r2, n, a);
                          };
   if constexpr (std::is_same_v<Candidates, PackedCandidates>)
-    detail::for_each_packed(
-        sep, candidates, [reach2](double) STARDAG_HYDRO_LAMBDA { return reach2; }, keep, batch);
+    detail::for_each_packed(sep, candidates, keep, batch);
   else
     detail::for_each_batch(
         sep, candidates, [h2](double) STARDAG_HYDRO_LAMBDA { return h2; }, keep, batch);

@@ -112,7 +112,6 @@ STARDAG_HYDRO_INLINE HydroForce force_impl(const ForceParticles& p, std::size_t 
     const double* packed_h = candidates.smoothing_length();
     detail::for_each_packed(
         sep, candidates,
-        [hi2](double h_max) STARDAG_HYDRO_LAMBDA { return std::max(hi2, h_max * h_max); },
         [packed_h, hi2](std::size_t s, double r2)
             STARDAG_HYDRO_LAMBDA { return detail::is_force_neighbour(r2, hi2, packed_h[s]); },
         batch);

@@ -48,7 +48,6 @@ STARDAG_HYDRO_INLINE int packed_min_bin_impl(const LimiterParticles& p, std::siz
   std::int64_t lowest = kNoNeighbourBin;
   detail::for_each_packed(
       sep, candidates,
-      [hi2](double h_max) STARDAG_HYDRO_LAMBDA { return std::max(hi2, h_max * h_max); },
       [packed_h, hi2](std::size_t s, double r2)
           STARDAG_HYDRO_LAMBDA { return detail::is_force_neighbour(r2, hi2, packed_h[s]); },
       [&](const std::size_t* js, const double*, std::size_t n) STARDAG_HYDRO_LAMBDA {

@@ -31,7 +31,7 @@ STARDAG_HYDRO_INLINE void PackedCandidates::pack_impl(const CandidateList& from,
   double *px = position_[0].data(), *py = position_[1].data(), *pz = position_[2].data();
   double* ph = h_.data();
   std::size_t* index = index_.data();
-  std::size_t n = 0, blocks = 0;
+  std::size_t n = 0;
   bool wraps = false;
   constexpr std::size_t kMaxRange = 64;
   alignas(64) std::uint64_t keep[kMaxRange];
@@ -107,22 +107,9 @@ STARDAG_HYDRO_INLINE void PackedCandidates::pack_impl(const CandidateList& from,
         kept += in;
       }
       wraps = wraps || ((verdict[b] & kFar) && kept > 0);
-      if (kept > 0) {
-        const std::size_t c = block + b;
-        block_end_[blocks] = n;
-        block_centre_[0][blocks] = cx[c];
-        block_centre_[1][blocks] = cy[c];
-        block_centre_[2][blocks] = cz[c];
-        block_half_width_[0][blocks] = wx[c];
-        block_half_width_[1][blocks] = wy[c];
-        block_half_width_[2][blocks] = wz[c];
-        block_h_max_[blocks] = h_max[c];
-        ++blocks;
-      }
     }
   }
   size_ = n;
-  blocks_ = blocks;
   wraps_ = wraps;
 }
 
@@ -137,14 +124,6 @@ void PackedCandidates::pack(const CandidateList& from, const std::array<double, 
     for (auto& p : position_) p.resize(total);
     h_.resize(total);
     index_.resize(total);
-  }
-  if (block_end_.size() < from.size()) {
-    block_end_.resize(from.size());
-    for (int k = 0; k < 3; ++k) {
-      block_centre_[k].resize(from.size());
-      block_half_width_[k].resize(from.size());
-    }
-    block_h_max_.resize(from.size());
   }
   const double* x = positions.data();
   const double* h = smoothing_lengths.data();

@@ -94,13 +94,12 @@ class Batcher {
     }
   }
 
-  // The same over slots [begin, end) of a packed list, keep_ called with the list's slot
-  // instead of the index.
-  STARDAG_HYDRO_INLINE void scan(const PackedCandidates& list, std::size_t begin, std::size_t end) {
+  // The same over a packed list, keep_ called with the list's slot instead of the index.
+  STARDAG_HYDRO_INLINE void scan(const PackedCandidates& list) {
     const double *px = list.position(0), *py = list.position(1), *pz = list.position(2);
     const std::size_t* index = list.index();
-    for (std::size_t first = begin; first < end;) {
-      const std::size_t count = std::min(kScan - fill_, end - first);
+    for (std::size_t first = 0; first < list.size();) {
+      const std::size_t count = std::min(kScan - fill_, list.size() - first);
       for (std::size_t c = 0; c < count; ++c) {
         const std::size_t s = first + c;
         const double dx = sep_.from(px[s], 0), dy = sep_.from(py[s], 1), dz = sep_.from(pz[s], 2);
@@ -161,41 +160,11 @@ STARDAG_HYDRO_INLINE void for_each_batch(const Separation<kPeriodic>& sep,
   batcher.finish();
 }
 
-// Boxes as separate arrays (centres, half widths, largest smoothing lengths), as candidate
-// lists and packed lists keep them.
-struct BoxArrays {
-  const double* centre[3];
-  const double* half_width[3];
-  const double* h_max;
-};
-
-// in_reach[b] = 1 for the boxes first + b (b < count) whose gap to the target of `sep` is under
-// sqrt(reach2(h_max) * margin), else 0: branch-free (a positive part, no compare, so
-// irregular boxes such as a glass's mispredict nothing) and vectorised.
-template <bool kPeriodic, typename Reach>
-STARDAG_HYDRO_INLINE void boxes_in_reach(const Separation<kPeriodic>& sep, const BoxArrays& boxes,
-                                         std::size_t first, std::size_t count, Reach& reach2,
-                                         double margin, std::uint64_t* in_reach) {
-  const auto gap = [&sep](double d, double w, int k) STARDAG_HYDRO_LAMBDA {
-    if constexpr (kPeriodic) {
-      constexpr double kRound = 0x1.8p52;
-      d -= ((d * sep.inverse[k] + kRound) - kRound) * sep.side[k];
-    }
-    return positive_part(std::abs(d) - w);
-  };
-  for (std::size_t b = 0; b < count; ++b) {
-    const std::size_t c = first + b;
-    const double gx = gap(sep.xi[0] - boxes.centre[0][c], boxes.half_width[0][c], 0);
-    const double gy = gap(sep.xi[1] - boxes.centre[1][c], boxes.half_width[1][c], 1);
-    const double gz = gap(sep.xi[2] - boxes.centre[2][c], boxes.half_width[2][c], 2);
-    in_reach[b] = gx * gx + gy * gy + gz * gz < reach2(boxes.h_max[c]) * margin ? 1 : 0;
-  }
-}
-
 // The same among candidate cells, skipping those whose box lies farther from the target
 // than sqrt(reach2(h_max)), h_max the cell's largest smoothing length. The box tests of a
-// block of cells run first, in a loop of their own over the list's arrays (boxes_in_reach);
-// then the particles of the boxes in reach.
+// block of cells run first, in a loop of their own over the list's arrays: branch-free (a
+// positive part, no compare, so irregular boxes such as a glass's mispredict nothing) and
+// vectorised; then the particles of the boxes in reach.
 template <bool kPeriodic, typename Reach, typename Keep, typename Batch>
 STARDAG_HYDRO_INLINE void for_each_batch(const Separation<kPeriodic>& sep,
                                          const CandidateList& candidates, Reach&& reach2,
@@ -203,56 +172,39 @@ STARDAG_HYDRO_INLINE void for_each_batch(const Separation<kPeriodic>& sep,
   Batcher<kPeriodic, Keep, Batch> batcher(sep, keep, batch);
   constexpr std::size_t kBoxes = 64;
   alignas(64) std::uint64_t in_reach[kBoxes];
-  const BoxArrays boxes{
-      {candidates.centre(0), candidates.centre(1), candidates.centre(2)},
-      {candidates.half_width(0), candidates.half_width(1), candidates.half_width(2)},
-      candidates.h_max()};
+  const double *cx = candidates.centre(0), *cy = candidates.centre(1), *cz = candidates.centre(2);
+  const double *wx = candidates.half_width(0), *wy = candidates.half_width(1),
+               *wz = candidates.half_width(2), *h_max = candidates.h_max();
+  const auto gap = [&sep](double d, double w, int k) STARDAG_HYDRO_LAMBDA {
+    if constexpr (kPeriodic) {
+      constexpr double kRound = 0x1.8p52;
+      d -= ((d * sep.inverse[k] + kRound) - kRound) * sep.side[k];
+    }
+    return positive_part(std::abs(d) - w);
+  };
   for (std::size_t block = 0; block < candidates.size(); block += kBoxes) {
-    const std::size_t count = std::min(kBoxes, candidates.size() - block);
-    boxes_in_reach(sep, boxes, block, count, reach2, 1.0, in_reach);
-    for (std::size_t b = 0; b < count; ++b)
+    const std::size_t boxes = std::min(kBoxes, candidates.size() - block);
+    for (std::size_t b = 0; b < boxes; ++b) {
+      const std::size_t c = block + b;
+      const double gx = gap(sep.xi[0] - cx[c], wx[c], 0);
+      const double gy = gap(sep.xi[1] - cy[c], wy[c], 1);
+      const double gz = gap(sep.xi[2] - cz[c], wz[c], 2);
+      in_reach[b] = gx * gx + gy * gy + gz * gz < reach2(h_max[c]) ? 1 : 0;
+    }
+    for (std::size_t b = 0; b < boxes; ++b)
       if (in_reach[b]) batcher.scan(candidates[block + b].range);
   }
   batcher.finish();
 }
 
 // The neighbours of the target of `sep` in a packed list (see PackedCandidates); keep(s, r2)
-// gets the list's slot s, so a loop can read the candidate's packed smoothing length. The
-// list's blocks farther from the target than sqrt(reach2(h_max)) (h_max the block's largest
-// h), with a margin far above rounding, are skipped: a packed list is cut for the box of a
-// whole chunk of targets, and a target near one side of it reaches only part of the list.
-// Every candidate skipped so would fail keep, so the neighbours found, and their order, are
-// those of a scan of the whole list. Runs of consecutive blocks in reach are scanned as one.
-template <bool kPeriodic, typename Reach, typename Keep, typename Batch>
+// gets the list's slot s, so a loop can read the candidate's packed smoothing length.
+template <bool kPeriodic, typename Keep, typename Batch>
 STARDAG_HYDRO_INLINE void for_each_packed(const Separation<kPeriodic>& sep,
-                                          const PackedCandidates& candidates, Reach&& reach2,
-                                          Keep&& keep, Batch&& batch) {
-  constexpr double kMargin = 1.0 + 1e-9;
+                                          const PackedCandidates& candidates, Keep&& keep,
+                                          Batch&& batch) {
   Batcher<kPeriodic, Keep, Batch> batcher(sep, keep, batch);
-  constexpr std::size_t kBoxes = 64;
-  alignas(64) std::uint64_t in_reach[kBoxes];
-  const BoxArrays boxes{
-      {candidates.block_centre(0), candidates.block_centre(1), candidates.block_centre(2)},
-      {candidates.block_half_width(0), candidates.block_half_width(1),
-       candidates.block_half_width(2)},
-      candidates.block_h_max()};
-  const std::size_t* ends = candidates.block_end();
-  std::size_t run_begin = 0, run_end = 0;  // the run of blocks in reach being collected
-  for (std::size_t block = 0; block < candidates.blocks(); block += kBoxes) {
-    const std::size_t count = std::min(kBoxes, candidates.blocks() - block);
-    boxes_in_reach(sep, boxes, block, count, reach2, kMargin, in_reach);
-    for (std::size_t b = 0; b < count; ++b) {
-      if (!in_reach[b]) continue;
-      const std::size_t c = block + b;
-      const std::size_t begin = c == 0 ? 0 : ends[c - 1];
-      if (begin != run_end) {
-        batcher.scan(candidates, run_begin, run_end);
-        run_begin = begin;
-      }
-      run_end = ends[c];
-    }
-  }
-  batcher.scan(candidates, run_begin, run_end);
+  batcher.scan(candidates);
   batcher.finish();
 }
 

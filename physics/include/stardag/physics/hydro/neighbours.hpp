@@ -95,14 +95,6 @@ class PackedCandidates {
   const double* position(int k) const { return position_[k].data(); }
   const double* smoothing_length() const { return h_.data(); }
   const std::size_t* index() const { return index_.data(); }
-  // The list in blocks, one per candidate cell that kept particles, in list order: block b
-  // holds slots [block_end(b - 1), block_end(b)) (from 0 for the first), and the cell's box
-  // and largest h, so that a target can skip the blocks out of its reach.
-  std::size_t blocks() const { return blocks_; }
-  const std::size_t* block_end() const { return block_end_.data(); }
-  const double* block_centre(int k) const { return block_centre_[k].data(); }
-  const double* block_half_width(int k) const { return block_half_width_[k].data(); }
-  const double* block_h_max() const { return block_h_max_.data(); }
 
  private:
   template <bool kPeriodic, bool kWithReach>
@@ -114,10 +106,7 @@ class PackedCandidates {
   std::array<std::vector<double>, 3> position_;
   std::vector<double> h_;
   std::vector<std::size_t> index_;
-  std::vector<std::size_t> block_end_;
-  std::array<std::vector<double>, 3> block_centre_, block_half_width_;
-  std::vector<double> block_h_max_;
-  std::size_t size_ = 0, blocks_ = 0;
+  std::size_t size_ = 0;
   bool wraps_ = false;
 };
 
