@@ -7,6 +7,7 @@
 #include <chrono>
 #include <cmath>
 #include <limits>
+#include <numbers>
 #include <numeric>
 
 #include "stardag/error.hpp"
@@ -122,6 +123,36 @@ Simulation::Simulation(const Config& config, Snapshot initial, int threads)
                         Field::star_formation_rate, Field::metallicity})
     state_.particles[Species::gas].drop(f);
   rebuild();
+  if (hydro_ && guess_missing_smoothing_lengths(config.real("hydro.neighbours"))) rebuild();
+}
+
+bool Simulation::guess_missing_smoothing_lengths(double neighbours) {
+  ParticleStore& gas = state_.particles[Species::gas];
+  auto h = gas.real(Field::smoothing_length);
+  const auto mass = gas.real(Field::masses);
+  const int g = static_cast<int>(Species::gas);
+  int missing = 0;
+  for (std::size_t c = 0; c < cells_.top_level.size(); ++c) {
+    const Cell& cell = cells_.cells[cells_.top_level[c]];
+    if (!local_cell_[c] || cell.end[g] == cell.begin[g]) continue;
+    bool any = false;
+    double cell_mass = 0.0;
+    for (std::size_t i = cell.begin[g]; i < cell.end[g]; ++i) {
+      any = any || !(h[i] > 0.0);
+      cell_mass += mass[i];
+    }
+    if (!any) continue;
+    missing = 1;
+    // As Gadget-2 seeds h from the tree node around a particle: the kernel volume that holds
+    // `neighbours` masses at the cell's mean density. The first density loop iterates from it.
+    const double rho = cell_mass / (cell.side * cell.side * cell.side);
+    for (std::size_t i = cell.begin[g]; i < cell.end[g]; ++i)
+      if (!(h[i] > 0.0))
+        h[i] = std::cbrt(3.0 * neighbours * mass[i] / (4.0 * std::numbers::pi * rho));
+  }
+  int any_rank = 0;
+  MPI_Allreduce(&missing, &any_rank, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
+  return any_rank != 0;
 }
 
 Simulation::~Simulation() = default;

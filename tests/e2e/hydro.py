@@ -16,6 +16,9 @@
                    it (3-vector BoxSize, single-precision columns, unsigned 64-bit IDs, an
                    unknown dataset; glasses at n = 48): box and IDs from the file, plateaus
                    within 3%, shock within one smoothing length;
+  missing_smoothing_lengths
+                   an Evrard sphere and a uniform lattice from IC files without SmoothingLength:
+                   start densities as with it (1e-3), h from the neighbour equation;
   evrard           Evrard collapse of 2176 particles to t = 3: start energies as expected,
                    total energy kept to 1%, thermal energy peaking between t = 0.8 and 1.3;
   gresho           Gresho-Chan vortex at n = 16 and 32 to t = 1: L1(v_phi) falls with n;
@@ -342,6 +345,50 @@ def case_swift_layout(cwd):
     print(f"ok: Sod from a SWIFT-layout file ({count} particles): post-shock rho "
           f"{f['post_shock']['density_error']:+.2%}, P {f['post_shock']['pressure_error']:+.2%}, "
           f"left star rho {f['left_star']['density_error']:+.2%}, L1 {f['l1_density']:.4f}")
+
+
+def case_missing_smoothing_lengths(cwd):
+    # IC files often carry no SmoothingLength (Gadget ICs from other generators): the run must
+    # find h itself. The same Evrard sphere (open box, densities over two decades) and uniform
+    # lattice (periodic) with and without the dataset: the start snapshots' densities agree to
+    # the smoothing-length tolerance, and h holds the neighbour number.
+    failures = []
+    for problem, sets, periodic, extra in (
+            ("evrard", ["n=12"], "false", "gravity: {softening: 0.01}\n"),
+            ("uniform", ["n=12"], "true", "gravity: {enabled: false}\n")):
+        code, _, err = run(["ic", problem, *[a for v in sets for a in ("--set", v)], "-o",
+                            f"{problem}.hdf5"], cwd)
+        check(code == 0, f"stardag ic {problem}: {err}")
+        without = Path(cwd, f"{problem}_no_h.hdf5")
+        without.write_bytes(Path(cwd, f"{problem}.hdf5").read_bytes())
+        with h5py.File(without, "r+") as f:
+            del f["PartType0/SmoothingLength"]
+        densities = {}
+        for name in (f"{problem}.hdf5", without.name):
+            cfg = Path(cwd, f"{name}.yaml")
+            cfg.write_text("units: {length_cm: 1, mass_g: 1, velocity_cm_s: 1, "
+                           "gravitational_constant: 1}\n"
+                           f"ics: {{file: {name}, periodic: {periodic}}}\n"
+                           f"time: {{end: 0.001}}\n{extra}output: {{directory: out_{name}}}\n")
+            code, _, err = run(["run", cfg, "--threads", 2], cwd)
+            check(code == 0, f"run from {name}: {err}")
+            with h5py.File(Path(cwd, f"out_{name}", "snapshot_0000.hdf5"), "r") as f:
+                g = f["PartType0"]
+                order = np.argsort(g["ParticleIDs"][...])
+                densities[name] = (g["Density"][...][order], g["SmoothingLength"][...][order],
+                                   g["Masses"][...][order])
+        rho, h, m = densities[without.name]
+        ref = densities[f"{problem}.hdf5"][0]
+        worst = float(np.abs(rho / ref - 1.0).max())
+        if not worst < 1e-3:
+            failures.append(f"{problem}: densities without SmoothingLength differ by {worst:.2e}")
+        neighbours = float(np.abs(4.0 * np.pi / 3.0 * h ** 3 * rho / (48.0 * m) - 1.0).max())
+        if not neighbours < 2e-4:
+            failures.append(f"{problem}: (4 pi/3) h^3 rho / (m N) - 1 reaches {neighbours:.2e}")
+        print(f"{problem}: without SmoothingLength, densities within {worst:.1e} of the run "
+              f"with it; {rho.min():.4g}-{rho.max():.4g}")
+    verdict(failures)
+    print("ok: runs from IC files without SmoothingLength find h themselves")
 
 
 def case_gresho(cwd):

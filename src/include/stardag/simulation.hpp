@@ -121,6 +121,10 @@ class Simulation {
 
   void rebuild();
   bool rebuild_due() const;
+  // Gives the gas particles without a smoothing length (none in the IC file, or not positive)
+  // a first guess from their cell's mean density; true on every rank if any rank had such
+  // particles (the halo must then be planned again with the guesses).
+  bool guess_missing_smoothing_lengths(double neighbours);
   // Rebuild steps of a distributed run: drop the copies, choose the domains (anew when the
   // measured imbalance demands it) and move particles to their owners; import the halo.
   void keep_own_particles(std::array<std::vector<double>, kNumSpecies>& costs);
