@@ -131,6 +131,11 @@ bool Simulation::guess_missing_smoothing_lengths(double neighbours) {
   auto h = gas.real(Field::smoothing_length);
   const auto mass = gas.real(Field::masses);
   const int g = static_cast<int>(Species::gas);
+  // A cell's cube can hold much more than the gas's volume (a thin periodic slab); in a
+  // periodic box the guess stays under half the shortest side, the most SPH allows.
+  double cap = std::numeric_limits<double>::infinity();
+  if (periodic_box_[0] > 0.0)
+    cap = 0.45 * std::min({periodic_box_[0], periodic_box_[1], periodic_box_[2]});
   int missing = 0;
   for (std::size_t c = 0; c < cells_.top_level.size(); ++c) {
     const Cell& cell = cells_.cells[cells_.top_level[c]];
@@ -148,7 +153,8 @@ bool Simulation::guess_missing_smoothing_lengths(double neighbours) {
     const double rho = cell_mass / (cell.side * cell.side * cell.side);
     for (std::size_t i = cell.begin[g]; i < cell.end[g]; ++i)
       if (!(h[i] > 0.0))
-        h[i] = std::cbrt(3.0 * neighbours * mass[i] / (4.0 * std::numbers::pi * rho));
+        h[i] =
+            std::min(cap, std::cbrt(3.0 * neighbours * mass[i] / (4.0 * std::numbers::pi * rho)));
   }
   int any_rank = 0;
   MPI_Allreduce(&missing, &any_rank, 1, MPI_INT, MPI_MAX, MPI_COMM_WORLD);
