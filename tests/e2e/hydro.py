@@ -35,7 +35,7 @@ from pathlib import Path
 import h5py
 import numpy as np
 
-from harness import SOURCE, check, cleanup, run, workdir
+from harness import SOURCE, check, cleanup, make_ic, run, workdir, write
 
 sys.path.insert(0, str(SOURCE / "scripts" / "hydro"))
 import evrard  # noqa: E402
@@ -54,6 +54,12 @@ def simulate(cwd, config, name, *sets, timeout=240):
     code, _, err = run(args, cwd, timeout=timeout)
     check(code == 0, f"{config} {' '.join(sets)}: {err}")
     return Path(cwd) / name
+
+
+def run_config(cwd, name, text):
+    """Writes the config text to cwd/name and runs it on two threads, as a user would."""
+    code, _, err = run(["run", write(Path(cwd, name), text), "--threads", 2], cwd)
+    check(code == 0, f"run {name}: {err}")
 
 
 def report(label, figures):
@@ -231,20 +237,17 @@ def case_evrard(cwd):
 def case_start_snapshot(cwd):
     # The start snapshot shows the ICs as given (the first step kicks the velocities and
     # recomputes the energies before it is written) with the first density loop's densities.
-    code, _, err = run(["ic", "sedov", "--set", "n=12", "-o", "ics.hdf5"], cwd)
-    check(code == 0, f"stardag ic sedov: {err}")
+    make_ic(cwd, "sedov", "ics.hdf5", "n=12")
     with h5py.File(Path(cwd, "ics.hdf5"), "r+") as f:
         g = f["PartType0"]
         rng = np.random.default_rng(3)
         g["Velocities"][...] = rng.normal(0.0, 0.1, g["Velocities"].shape)
         given = {k: g[k][...] for k in ("ParticleIDs", "Coordinates", "Velocities", "Masses",
                                         "InternalEnergy")}
-    cfg = Path(cwd, "start.yaml")
-    cfg.write_text("units: {length_cm: 1, mass_g: 1, velocity_cm_s: 1, "
-                   "gravitational_constant: 1}\nics: {file: ics.hdf5}\ntime: {end: 0.001}\n"
-                   "gravity: {enabled: false}\noutput: {directory: out, accelerations: true}\n")
-    code, _, err = run(["run", cfg, "--threads", 2], cwd)
-    check(code == 0, f"run from the IC file: {err}")
+    run_config(cwd, "start.yaml",
+               "units: {length_cm: 1, mass_g: 1, velocity_cm_s: 1, gravitational_constant: 1}\n"
+               "ics: {file: ics.hdf5}\ntime: {end: 0.001}\ngravity: {enabled: false}\n"
+               "output: {directory: out, accelerations: true}\n")
     order = np.argsort(given["ParticleIDs"])
     failures = []
     with h5py.File(Path(cwd, "out", "snapshot_0000.hdf5"), "r") as f:
@@ -314,17 +317,13 @@ def case_swift_layout(cwd):
     # come from the file, and the profile must match the exact solution as the generator's
     # glass tube does (n = 48 there: post-shock -2.1% / -1.2%, left star -2.3% / -2.9%).
     for n, name in ((24, "dense.hdf5"), (12, "sparse.hdf5")):
-        code, _, err = run(["ic", "uniform", "--set", f"n={n}", "--set", "arrangement=glass",
-                            "-o", name], cwd)
-        check(code == 0, f"stardag ic uniform (glass): {err}")
+        make_ic(cwd, "uniform", name, f"n={n}", "arrangement=glass")
     count = swift_layout_sod(Path(cwd, "dense.hdf5"), Path(cwd, "sparse.hdf5"),
                              Path(cwd, "sod_swift.hdf5"))
-    cfg = Path(cwd, "sod_swift.yaml")
-    cfg.write_text("ics: {file: sod_swift.hdf5}\ntime: {end: 0.2, max_step: 0.01}\n"
-                   "hydro: {gamma: 1.6666666666666667}\ngravity: {enabled: false}\n"
-                   "output: {directory: out, times: [0.2]}\n")
-    code, _, err = run(["run", cfg, "--threads", 2], cwd)
-    check(code == 0, f"run from the SWIFT-layout file: {err}")
+    run_config(cwd, "sod_swift.yaml",
+               "ics: {file: sod_swift.hdf5}\ntime: {end: 0.2, max_step: 0.01}\n"
+               "hydro: {gamma: 1.6666666666666667}\ngravity: {enabled: false}\n"
+               "output: {directory: out, times: [0.2]}\n")
     f = sod.analyse(Path(cwd, "out"))
     report("sod SWIFT layout n=48", f)
     failures = []
@@ -356,22 +355,18 @@ def case_missing_smoothing_lengths(cwd):
     for problem, sets, periodic, extra in (
             ("evrard", ["n=12"], "false", "gravity: {softening: 0.01}\n"),
             ("uniform", ["n=12"], "true", "gravity: {enabled: false}\n")):
-        code, _, err = run(["ic", problem, *[a for v in sets for a in ("--set", v)], "-o",
-                            f"{problem}.hdf5"], cwd)
-        check(code == 0, f"stardag ic {problem}: {err}")
+        make_ic(cwd, problem, f"{problem}.hdf5", *sets)
         without = Path(cwd, f"{problem}_no_h.hdf5")
         without.write_bytes(Path(cwd, f"{problem}.hdf5").read_bytes())
         with h5py.File(without, "r+") as f:
             del f["PartType0/SmoothingLength"]
         densities = {}
         for name in (f"{problem}.hdf5", without.name):
-            cfg = Path(cwd, f"{name}.yaml")
-            cfg.write_text("units: {length_cm: 1, mass_g: 1, velocity_cm_s: 1, "
-                           "gravitational_constant: 1}\n"
-                           f"ics: {{file: {name}, periodic: {periodic}}}\n"
-                           f"time: {{end: 0.001}}\n{extra}output: {{directory: out_{name}}}\n")
-            code, _, err = run(["run", cfg, "--threads", 2], cwd)
-            check(code == 0, f"run from {name}: {err}")
+            run_config(cwd, f"{name}.yaml",
+                       "units: {length_cm: 1, mass_g: 1, velocity_cm_s: 1, "
+                       "gravitational_constant: 1}\n"
+                       f"ics: {{file: {name}, periodic: {periodic}}}\n"
+                       f"time: {{end: 0.001}}\n{extra}output: {{directory: out_{name}}}\n")
             with h5py.File(Path(cwd, f"out_{name}", "snapshot_0000.hdf5"), "r") as f:
                 g = f["PartType0"]
                 order = np.argsort(g["ParticleIDs"][...])
