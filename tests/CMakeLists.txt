@@ -90,10 +90,11 @@ foreach(case IN ITEMS accelerations lattice plummer)
 endforeach()
 # SPH test problems against exact solutions (scripts/hydro/*.py analyse the runs).
 foreach(case IN ITEMS sod sod_lattice sedov wake_ups evrard gresho lattice_density start_snapshot
-                     swift_layout missing_smoothing_lengths)
+                     swift_layout missing_smoothing_lengths reference_sph)
   stardag_e2e_test(hydro.${case} hydro.py ${case})
 endforeach()
 set_tests_properties(hydro.sod hydro.sod_lattice hydro.evrard hydro.gresho hydro.swift_layout
+                     hydro.reference_sph
                      PROPERTIES TIMEOUT 180)
 set_tests_properties(hydro.sedov PROPERTIES TIMEOUT 240)
 set_tests_properties(hydro.lattice_density PROPERTIES TIMEOUT 120)

@@ -22,6 +22,11 @@
   evrard           Evrard collapse of 2176 particles to t = 3: start energies as expected,
                    total energy kept to 1%, thermal energy peaking between t = 0.8 and 1.3;
   gresho           Gresho-Chan vortex at n = 16 and 32 to t = 1: L1(v_phi) falls with n;
+  reference_sph    a Sedov blast on a 16^3 lattice and a Sod tube between glasses (rectangular
+                   box), every particle on one step, against scripts/hydro/reference_sph.py,
+                   an independent numpy SPH of the same equations taking the same steps:
+                   positions, velocities, densities, energies and h agree to 1e-7 of their
+                   largest values (1e-10 measured; 1% more viscosity gives 1e-4);
   lattice_density  uniform lattice (16^3): SPH density within 1e-3 of rho0 for 32 and 60
                    neighbours; lattice and jittered boxes: densities equal to an independent
                    numpy sum at the code's h, and (4 pi/3) h^3 rho = m N_sph to
@@ -40,6 +45,7 @@ from harness import SOURCE, check, cleanup, make_ic, run, workdir, write
 sys.path.insert(0, str(SOURCE / "scripts" / "hydro"))
 import evrard  # noqa: E402
 import gresho  # noqa: E402
+import reference_sph  # noqa: E402
 import sedov  # noqa: E402
 import sod  # noqa: E402
 from snapshot import clean  # noqa: E402
@@ -407,6 +413,63 @@ def case_gresho(cwd):
     verdict(failures)
     print(f"ok: Gresho at t = 1: L1(v_phi) {runs[16]['l1_velocity']:.4f} (n=16) -> "
           f"{runs[32]['l1_velocity']:.4f} (n=32)")
+
+
+REFERENCE_FIELDS = ("Coordinates", "Velocities", "Density", "InternalEnergy", "SmoothingLength")
+
+
+def reference_differences(ours, theirs):
+    """Largest difference of each field, relative to the field's largest magnitude, by ID."""
+    with h5py.File(ours, "r") as a, h5py.File(theirs, "r") as b:
+        box = np.resize(np.atleast_1d(a["Header"].attrs["BoxSize"]).astype(float), 3)
+        ga, gb = a["PartType0"], b["PartType0"]
+        order_a, order_b = np.argsort(ga["ParticleIDs"][...]), np.argsort(gb["ParticleIDs"][...])
+        differences = {}
+        for field in REFERENCE_FIELDS:
+            x, y = ga[field][...][order_a], gb[field][...][order_b]
+            d = x - y
+            if field == "Coordinates":
+                d -= box * np.round(d / box)
+            differences[field] = float(np.abs(d).max() / np.abs(x).max())
+    return differences
+
+
+def case_reference_sph(cwd):
+    # A tight h tolerance in both codes, so that only rounding separates them; max_step below
+    # every Courant step of the run and no bin difference put every particle on one step,
+    # the scheme the reference integrates.
+    cases = {
+        "sedov": ("sedov", 0.01, ["ics.n=16", "time.max_step=0.00125"]),
+        "sod_glass": ("sod", 0.05, ["ics.n=24", "ics.transverse_layers=6",
+                                    "time.max_step=0.003125"]),
+    }
+    failures = []
+    for name, (config, end, sets) in cases.items():
+        out = simulate(cwd, config, name, *sets, f"time.end={end}", "hydro.max_bin_difference=0",
+                       "hydro.neighbour_deviation=1e-9", f"output.times=[0.0,{end}]")
+        stats = np.genfromtxt(out / "statistics.csv", delimiter=",", names=True)
+        if not (stats["active"] == stats["active"][0]).all():
+            failures.append(f"{name}: not every particle active on every step "
+                            f"(min {int(stats['active'].min())}); the comparison needs one step")
+            continue
+        with h5py.File(out / "snapshot_0000.hdf5", "r") as f:
+            params = {k: v.decode() if isinstance(v, bytes) else str(v)
+                      for k, v in f["Parameters"].attrs.items()}
+        check(params["hydro.balsara"] == "true", "the reference always applies the Balsara switch")
+        options = ["--gamma", params["hydro.gamma"], "--neighbours", params["hydro.neighbours"],
+                   "--alpha", params["hydro.viscosity_alpha"], "--courant", params["hydro.courant"]]
+        reference = Path(cwd) / f"{name}_reference.hdf5"
+        reference_sph.main([str(out / "snapshot_0000.hdf5"), str(reference), "--end", str(end),
+                            "--steps-from", str(out / "statistics.csv"), "--tolerance", "1e-9",
+                            *options])
+        differences = reference_differences(out / "snapshot_0001.hdf5", reference)
+        report(f"{name} vs reference_sph", {"steps": len(stats) - 1, **differences})
+        for field, difference in differences.items():
+            if not difference < 1e-7:
+                failures.append(f"{name}: {field} differs from the reference by {difference:.2e} "
+                                f"of its largest value (limit 1e-7)")
+    verdict(failures)
+    print("ok: Sedov lattice and Sod glass tube agree with the independent reference SPH")
 
 
 def kernel_w(q):
