@@ -9,7 +9,10 @@ final snapshot with the exact solution (scripts/hydro/sedov.py).
 
     /usr/bin/python3 scripts/bench_sph.py                       # 64^3 and 128^3 to t = 0.05
     /usr/bin/python3 scripts/bench_sph.py --sizes 64 --threads 1 --end 0.01
-    /usr/bin/python3 scripts/bench_sph.py --sizes 64 --glass --check  # SWIFT's glass start
+    /usr/bin/python3 scripts/bench_sph.py --sizes 64 --glass --check  # a glass start
+    /usr/bin/python3 scripts/bench_sph.py --sizes 64 --swift --check  # SWIFT's own set-up
+--swift is SWIFT's SedovBlast_3D example as its makeIC.py and sedov.yml set it up: a glass,
+E in the 15 particles nearest the centre, CFL 0.1 (the same criterion as hydro.courant 0.1).
 The largest step is --max-step (default 0.01, so that the cold background sleeps until the
 limiter wakes it ahead of the shock, as in SWIFT's set-up); results go to --out.
 """
@@ -31,8 +34,13 @@ def run_one(args, n):
            "--set", f"time.max_step={args.max_step}",
            "--set", f"output.times=[{args.end}]", "--set", f"output.directory={out}",
            "--set", f"output.task_trace={args.trace_every}"]
-    if args.glass:
+    if args.glass or args.swift:
         cmd += ["--set", "ics.arrangement=glass"]
+    if args.swift:
+        cmd += ["--set", "ics.injection_particles=15"]
+    courant = 0.1 if args.swift and args.courant is None else args.courant
+    if courant is not None:
+        cmd += ["--set", f"hydro.courant={courant}"]
     for extra in args.set:
         cmd += ["--set", extra]
     if args.ranks > 1:
@@ -52,7 +60,9 @@ def run_one(args, n):
     task_seconds = dict(zip(("density", "ghost", "force", "limiter"),
                             (float(tasks.group(k)) for k in range(1, 5))))
     result = {
-        "n": n, "particles": n ** 3, "arrangement": "glass" if args.glass else "lattice",
+        "n": n, "particles": n ** 3,
+        "arrangement": "glass" if args.glass or args.swift else "lattice",
+        "injection_particles": 15 if args.swift else 33, "courant": courant or 0.15,
         "threads": args.threads, "ranks": args.ranks,
         "end": args.end, "steps": steps, "wall_s": wall,
         "wall_per_step_ms": 1e3 * wall / steps,
@@ -86,6 +96,9 @@ def main(argv=None):
     parser.add_argument("--check", action="store_true", help="compare with the exact solution")
     parser.add_argument("--glass", action="store_true",
                         help="start from a glass (ics.arrangement=glass, SWIFT's set-up)")
+    parser.add_argument("--swift", action="store_true",
+                        help="SWIFT's example: glass, E in 15 particles, Courant 0.1")
+    parser.add_argument("--courant", type=float, help="hydro.courant (configs/sedov.yaml: 0.15)")
     parser.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                         help="passed on to stardag run (repeatable)")
     parser.add_argument("--stardag", default=str(ROOT / "build" / "bin" / "stardag"))
