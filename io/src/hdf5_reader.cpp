@@ -9,6 +9,7 @@
 #include <optional>
 #include <stdexcept>
 #include <string>
+#include <string_view>
 #include <vector>
 
 #include "hdf5_util.hpp"
@@ -143,15 +144,40 @@ FileHeader read_file_header(hid_t file) {
 // One dataset to read for one registry field, after its shape has been checked.
 struct Column {
   const FieldInfo* info;
+  std::string path;  // group/dataset as the file names it
   Handle dataset;
   int rank;
   bool signed_ids;
 };
 
+// SWIFT's snapshots name these fields in the plural (its IC files use Gadget's names), so a
+// SWIFT snapshot can start a run; Gadget's name wins when a file holds both.
+std::string_view plural_name(Field field) {
+  switch (field) {
+    case Field::internal_energy:
+      return "InternalEnergies";
+    case Field::density:
+      return "Densities";
+    case Field::smoothing_length:
+      return "SmoothingLengths";
+    default:
+      return {};
+  }
+}
+
+// The name under which the group holds the field, or "" if it holds none.
+std::string dataset_name(hid_t group, const FieldInfo& info) {
+  if (h5::link_exists(group, std::string(info.name))) return std::string(info.name);
+  const std::string_view plural = plural_name(info.field);
+  if (!plural.empty() && h5::link_exists(group, std::string(plural))) return std::string(plural);
+  return {};
+}
+
 // Checks that a dataset has `rows` rows of info.components values of an acceptable type.
-Column check_column(hid_t group, const std::string& path, const FieldInfo& info, std::uint64_t rows,
-                    int type) {
-  Column column{&info, h5::open_dataset(group, std::string(info.name)), 0, false};
+Column check_column(hid_t group, const std::string& group_name, const std::string& dataset,
+                    const FieldInfo& info, std::uint64_t rows, int type) {
+  const std::string path = group_name + "/" + dataset;
+  Column column{&info, path, h5::open_dataset(group, dataset), 0, false};
   const std::vector<hsize_t> dims = h5::dataset_shape(column.dataset, path);
   column.rank = static_cast<int>(dims.size());
   if (column.rank < 1 || column.rank > 2)
@@ -204,15 +230,17 @@ void read_group_rows(hid_t file, int type, std::uint64_t rows, std::uint64_t beg
     // Internal fields are never in files of ours; a same-named dataset of another code is ignored.
     if (!store.has(info.field) || info.output == OutputRule::never) continue;
     const std::string path = name + "/" + std::string(info.name);
-    if (h5::link_exists(group, std::string(info.name))) {
-      columns.push_back(check_column(group, path, info, rows, type));
+    if (const std::string dataset = dataset_name(group, info); !dataset.empty()) {
+      columns.push_back(check_column(group, name, dataset, info, rows, type));
     } else if (info.field == Field::masses) {
       if (!(table_mass > 0.0))
         fail("missing dataset {} and MassTable[{}] = {} gives no mass either", path, type,
              table_mass);
       mass_from_table = true;
     } else if (info.required_in_ics) {
-      fail("missing required dataset {}", path);
+      const std::string_view plural = plural_name(info.field);
+      fail("missing required dataset {}{}", path,
+           plural.empty() ? std::string() : " (or " + std::string(plural) + ")");
     }
   }
 
@@ -220,7 +248,7 @@ void read_group_rows(hid_t file, int type, std::uint64_t rows, std::uint64_t beg
   store.resize(first + count);  // fields absent from the file stay zero
   for (const Column& column : columns) {
     const FieldInfo& info = *column.info;
-    const std::string path = name + "/" + std::string(info.name);
+    const std::string& path = column.path;
     if (info.type == ValueType::id) {
       std::uint64_t* dest = store.ids().data() + first;
       // Signed IDs are read as int64 into the same bits, then checked non-negative.

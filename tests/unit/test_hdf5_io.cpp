@@ -482,6 +482,34 @@ TEST(Hdf5Ics, MissingRequiredDatasetIsNamed) {
                {path.string(), "missing required dataset PartType0/InternalEnergy"});
 }
 
+// SWIFT's snapshots name the gas's energies, densities and smoothing lengths in the plural.
+TEST(Hdf5Ics, SwiftPluralNamesAreRead) {
+  const fs::path dir = test_dir();
+  const fs::path path = dir / "swift_snapshot.hdf5";
+  const Snapshot full = make_snapshot(10, 4, 0);
+  write_snapshot(path.string(), local_share(full), {});
+  if (mpi_rank() == 0) {
+    H5 file = open_rw(path);
+    const std::pair<const char*, const char*> renames[] = {
+        {"PartType0/InternalEnergy", "PartType0/InternalEnergies"},
+        {"PartType0/Density", "PartType0/Densities"},
+        {"PartType0/SmoothingLength", "PartType0/SmoothingLengths"}};
+    for (const auto& [from, to] : renames)
+      ASSERT_GE(H5Lmove(file, from, file, to, H5P_DEFAULT, H5P_DEFAULT), 0) << from;
+  }
+  barrier();
+  const Snapshot snap = read_hdf5_ics(path.string());
+  const ParticleStore& gas = snap.particles[Species::gas];
+  const ParticleStore& expected = full.particles[Species::gas];
+  ASSERT_EQ(gas.size(), expected.size());
+  for (Field f : {Field::internal_energy, Field::density, Field::smoothing_length}) {
+    for (std::size_t i = 0; i < gas.size(); ++i) {
+      EXPECT_EQ(gas.real(f)[i], expected.real(f)[i]) << static_cast<int>(f) << " row " << i;
+      EXPECT_NE(gas.real(f)[i], 0.0);  // read, not left at zero
+    }
+  }
+}
+
 TEST(Hdf5Ics, RowCountDisagreeingWithHeaderIsAnError) {
   const fs::path dir = test_dir();
   const fs::path path = dir / "ics.hdf5";
