@@ -78,11 +78,21 @@ STARDAG_HYDRO_INLINE void PackedCandidates::pack_impl(const CandidateList& from,
         const double* xs = x + 3 * range.begin;
         alignas(64) double gap2[kMaxRange];
         for (std::size_t c = 0; c < count; ++c) gap2[c] = 0.0;
+        // Cells that no pair reaches across a face need no minimum image (it would return
+        // the separation itself, bit for bit).
+        const bool image_needed = kPeriodic && (verdict[b] & kFar);
         for (int k = 0; k < 3; ++k) {
           const double ck = centre[k], wk = half_width[k];
-          for (std::size_t c = 0; c < count; ++c) {
-            const double gap = positive_part(std::abs(separation(ck - xs[3 * c + k], k)) - wk);
-            gap2[c] += gap * gap;
+          if (image_needed) {
+            for (std::size_t c = 0; c < count; ++c) {
+              const double gap = positive_part(std::abs(separation(ck - xs[3 * c + k], k)) - wk);
+              gap2[c] += gap * gap;
+            }
+          } else {
+            for (std::size_t c = 0; c < count; ++c) {
+              const double gap = positive_part(std::abs(ck - xs[3 * c + k]) - wk);
+              gap2[c] += gap * gap;
+            }
           }
         }
         for (std::size_t c = 0; c < count; ++c) {
