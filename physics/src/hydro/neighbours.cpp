@@ -3,6 +3,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
+#include <memory>
+#include <type_traits>
 
 #include "pair_loop.hpp"
 #include "stardag/physics/hydro/kernel.hpp"
@@ -28,9 +30,9 @@ STARDAG_HYDRO_INLINE void PackedCandidates::pack_impl(const CandidateList& from,
     if constexpr (kPeriodic) return image.wrap(d, k);
     return d;
   };
-  double *px = position_[0].data(), *py = position_[1].data(), *pz = position_[2].data();
-  double* ph = h_.data();
-  std::size_t* index = index_.data();
+  double *px = position_[0].get(), *py = position_[1].get(), *pz = position_[2].get();
+  double* ph = h_.get();
+  std::size_t* index = index_.get();
   std::size_t n = 0;
   bool wraps = false;
   constexpr std::size_t kMaxRange = 64;
@@ -77,24 +79,33 @@ STARDAG_HYDRO_INLINE void PackedCandidates::pack_impl(const CandidateList& from,
         const std::size_t count = range.size();
         const double* xs = x + 3 * range.begin;
         alignas(64) double gap2[kMaxRange];
-        for (std::size_t c = 0; c < count; ++c) gap2[c] = 0.0;
         // Cells that no pair reaches across a face need no minimum image (it would return
         // the separation itself, bit for bit).
         const bool image_needed = kPeriodic && (verdict[b] & kFar);
-        for (int k = 0; k < 3; ++k) {
-          const double ck = centre[k], wk = half_width[k];
-          if (image_needed) {
+        // The first axis sets gap2 (no zeroing pass: a call to memset per cell, 3.6% of a
+        // glass run's instructions), the others add to it.
+        const auto gaps = [&](auto with_image) STARDAG_HYDRO_LAMBDA {
+          const auto gap = [&](std::size_t c, int k) STARDAG_HYDRO_LAMBDA {
+            const double d = centre[k] - xs[3 * c + k];
+            if constexpr (decltype(with_image)::value)
+              return positive_part(std::abs(separation(d, k)) - half_width[k]);
+            return positive_part(std::abs(d) - half_width[k]);
+          };
+          for (std::size_t c = 0; c < count; ++c) {
+            const double g = gap(c, 0);
+            gap2[c] = g * g;
+          }
+          for (int k = 1; k < 3; ++k) {
             for (std::size_t c = 0; c < count; ++c) {
-              const double gap = positive_part(std::abs(separation(ck - xs[3 * c + k], k)) - wk);
-              gap2[c] += gap * gap;
-            }
-          } else {
-            for (std::size_t c = 0; c < count; ++c) {
-              const double gap = positive_part(std::abs(ck - xs[3 * c + k]) - wk);
-              gap2[c] += gap * gap;
+              const double g = gap(c, k);
+              gap2[c] += g * g;
             }
           }
-        }
+        };
+        if (image_needed)
+          gaps(std::true_type{});
+        else
+          gaps(std::false_type{});
         for (std::size_t c = 0; c < count; ++c) {
           double reach2 = radius2;
           if constexpr (kWithReach) {
@@ -130,10 +141,11 @@ void PackedCandidates::pack(const CandidateList& from, const std::array<double, 
                             std::span<const double> smoothing_lengths, const MinimumImage& image) {
   std::size_t total = 0;
   for (const CandidateCell& cell : from) total += cell.range.size();  // an upper bound
-  if (index_.size() < total) {
-    for (auto& p : position_) p.resize(total);
-    h_.resize(total);
-    index_.resize(total);
+  if (capacity_ < total) {  // the old contents need not survive
+    for (auto& p : position_) p = std::make_unique_for_overwrite<double[]>(total);
+    h_ = std::make_unique_for_overwrite<double[]>(total);
+    index_ = std::make_unique_for_overwrite<std::size_t[]>(total);
+    capacity_ = total;
   }
   const double* x = positions.data();
   const double* h = smoothing_lengths.data();

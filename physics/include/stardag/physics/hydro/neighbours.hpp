@@ -3,8 +3,10 @@
 // engine's cells, which are contiguous ranges of the Peano-Hilbert-sorted arrays), optionally
 // with their bounds, and the minimum-image convention of a periodic, possibly rectangular,
 // box.
+#include <algorithm>
 #include <array>
 #include <cstddef>
+#include <memory>
 #include <span>
 #include <vector>
 
@@ -46,7 +48,18 @@ class CandidateList {
     }
     h_max_.clear();
   }
+  void reserve(std::size_t cells) {
+    cells_.reserve(cells);
+    for (int k = 0; k < 3; ++k) {
+      centre_[k].reserve(cells);
+      half_width_[k].reserve(cells);
+    }
+    h_max_.reserve(cells);
+  }
   void push_back(const CandidateCell& cell) {
+    // A task's list starts empty: room for a typical reach at once instead of eight arrays
+    // regrown from one element (3.6% of a glass run's instructions went to the regrowth).
+    if (cells_.size() == cells_.capacity()) reserve(std::max<std::size_t>(128, 2 * cells_.size()));
     cells_.push_back(cell);
     for (int k = 0; k < 3; ++k) {
       centre_[k].push_back(cell.centre[k]);
@@ -92,9 +105,9 @@ class PackedCandidates {
             const MinimumImage& image);
   std::size_t size() const { return size_; }
   bool wraps() const { return wraps_; }
-  const double* position(int k) const { return position_[k].data(); }
-  const double* smoothing_length() const { return h_.data(); }
-  const std::size_t* index() const { return index_.data(); }
+  const double* position(int k) const { return position_[k].get(); }
+  const double* smoothing_length() const { return h_.get(); }
+  const std::size_t* index() const { return index_.get(); }
 
  private:
   template <bool kPeriodic, bool kWithReach>
@@ -103,9 +116,12 @@ class PackedCandidates {
                  const double* h, const MinimumImage& image);
 
   // Storage only grows (a list is reused for every chunk of a task); size_ is what is used.
-  std::array<std::vector<double>, 3> position_;
-  std::vector<double> h_;
-  std::vector<std::size_t> index_;
+  // It is left uninitialised: pack writes every element it keeps before anything reads it,
+  // and zero-filling (std::vector::resize) cost a memset of the whole reach per task.
+  std::array<std::unique_ptr<double[]>, 3> position_;
+  std::unique_ptr<double[]> h_;
+  std::unique_ptr<std::size_t[]> index_;
+  std::size_t capacity_ = 0;
   std::size_t size_ = 0;
   bool wraps_ = false;
 };
