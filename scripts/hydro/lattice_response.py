@@ -27,22 +27,13 @@ import numpy as np
 from scipy.optimize import brentq
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
+from reference_sph import kernel  # noqa: E402
 from snapshot import exact_module  # noqa: E402
 
 RiemannSolution = exact_module("riemann").RiemannSolution
 
 LATTICE_REACH = 8  # lattice points per side summed: beyond every kernel considered here
 STRAIN = 1e-4  # relative stretch of the central difference
-
-
-def cubic_spline(q):
-    """W h^3 of the cubic spline with compact support h (PHYSICS.md section 1)."""
-    w = np.zeros_like(q)
-    inner = q < 0.5
-    outer = (q >= 0.5) & (q < 1.0)
-    w[inner] = 1.0 - 6.0 * q[inner] ** 2 + 6.0 * q[inner] ** 3
-    w[outer] = 2.0 * (1.0 - q[outer]) ** 3
-    return 8.0 / np.pi * w
 
 
 def lattice_density(spacing, neighbours):
@@ -52,7 +43,7 @@ def lattice_density(spacing, neighbours):
     r = np.sqrt(x ** 2 + y ** 2 + z ** 2).ravel()
 
     def density(h):
-        return cubic_spline(r / h).sum() / h ** 3
+        return kernel(r / h)[0].sum() / h ** 3
 
     h = brentq(lambda h: 4.0 * np.pi / 3.0 * h ** 3 * density(h) - neighbours,
                0.5 * min(spacing), 0.9 * LATTICE_REACH * min(spacing))
