@@ -204,6 +204,14 @@ const std::vector<KeySpec>& schema() {
        .doc = "how the work is shared between ranks: peano_hilbert (contiguous key segments, "
               "Gadget-2) or metis (a METIS partition of the graph of the level cubes, SWIFT)",
        .choices = {"peano_hilbert", "metis"}},
+      {.path = "domain.balance",
+       .type = KeyType::choice,
+       .default_value = "seconds",
+       .doc = "what the domains balance: seconds (each cell's measured task time, as SWIFT) or "
+              "work (its neighbour pairs, gravity interactions and particle updates at fixed "
+              "nominal costs, as Gadget-2 counts work: a repeated run on the same ranks then "
+              "gives bitwise the same snapshots)",
+       .choices = {"seconds", "work"}},
       {.path = "domain.imbalance_threshold",
        .type = KeyType::real,
        .default_value = "1.1",

@@ -32,6 +32,7 @@ GravitySolver::GravitySolver(const Config& config, const std::array<double, 3>& 
 
 void GravitySolver::reset(const CellTree& cells, const IntegerFrame& frame) {
   cells_ = &cells;
+  cell_interactions_.assign(cells.top_level.size(), 0);
   frame_ = frame;
   trees_.resize(cells.top_level.size() * kNumSpecies);
 }
@@ -150,6 +151,12 @@ std::uint64_t GravitySolver::walk_species(int cell, Species s, ParticleStore& st
     for (int k = 0; k < 3; ++k) acc[3 * active[j] + k] = scratch.acceleration[3 * j + k];
     pot[active[j]] = scratch.potential[j];
   }
+  return n;
+}
+
+std::uint64_t GravitySolver::take_interactions(int cell) {
+  const std::uint64_t n = cell_interactions_[cell];
+  cell_interactions_[cell] = 0;
   return n;
 }
 

@@ -91,6 +91,7 @@ Simulation::Simulation(const Config& config, Snapshot initial, int threads)
       cell_max_particles_(static_cast<std::size_t>(config.integer("tasks.cell_max_particles"))),
       rebuild_interval_(config.integer("tasks.rebuild_interval")),
       domain_method_(config.string("domain.method")),
+      balance_work_(config.string("domain.balance") == "work"),
       imbalance_threshold_(config.real("domain.imbalance_threshold")),
       domain_level_(static_cast<int>(config.integer("domain.level"))),
       memory_cap_(config.real("domain.memory_cap")),
@@ -179,6 +180,7 @@ void Simulation::rebuild() {
   cells_ = build_cell_tree(state_.particles, keys, frame_, cell_max_particles_, mixed);
   const int n = state_.particles.total() == 0 ? 0 : static_cast<int>(cells_.top_level.size());
   for (auto& seconds : cell_seconds_) seconds.assign(n, 0.0);
+  for (auto& counts : cell_counts_) counts.assign(n, 0.0);
   cell_totals_.assign(n, Totals{});
   cell_moved_.assign(n, 0.0);
   cell_active_.assign(n, 0);
@@ -582,6 +584,28 @@ bool Simulation::rebuild_due() const {
   return any != 0;
 }
 
+// A cell's work this step at nominal unit costs (seconds on this project's test machine), from
+// counts that do not depend on timing: the neighbour pairs of its density and force loops,
+// its gravity interactions, and the particles its per-particle tasks touched. Balancing on it
+// makes the decomposition, and so the run, the same each time on the same ranks.
+double Simulation::nominal_work(std::size_t c) {
+  constexpr double kPairSeconds = 3e-8, kInteractionSeconds = 1e-8, kParticleSeconds = 2e-8;
+  using tasks::TaskKind;
+  double work = 0.0;
+  for (TaskKind kind : {TaskKind::drift, TaskKind::kick1, TaskKind::kick2, TaskKind::time_step,
+                        TaskKind::statistics, TaskKind::density, TaskKind::ghost, TaskKind::force,
+                        TaskKind::limiter, TaskKind::gravity})
+    work += kParticleSeconds * cell_counts_[static_cast<int>(kind)][c];
+  if (gravity_)
+    work += kInteractionSeconds *
+            static_cast<double>(gravity_->take_interactions(static_cast<int>(c)));
+  if (hydro_) {
+    const HydroCellWork& w = hydro_->work(static_cast<int>(c));
+    work += kPairSeconds * static_cast<double>(w.density_pairs + w.force_pairs);
+  }
+  return work;
+}
+
 // Tasks keep their core time per kind and cell (each slot written by its one task): the cost
 // the domain decomposition balances, and the benchmark figures of the run summary; a clock
 // read costs ~25 ns against microseconds of work.
@@ -592,6 +616,7 @@ tasks::TaskGraph::Body Simulation::timed(tasks::TaskKind kind, int cell, Fn&& bo
     const std::uint64_t n = body();
     cell_seconds_[static_cast<int>(kind)][cell] +=
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    cell_counts_[static_cast<int>(kind)][cell] += static_cast<double>(n);
     return n;
   };
 }
@@ -957,10 +982,12 @@ StepReport Simulation::step_to(Tick tick, bool trace) {
     constexpr TaskKind kSph[4] = {TaskKind::density, TaskKind::ghost, TaskKind::force,
                                   TaskKind::limiter};
     for (int k = 0; k < 4; ++k) sph_task_seconds_[k] += cell_seconds_[static_cast<int>(kSph[k])][c];
-    for (auto& seconds : cell_seconds_) {
-      cell_cost_[c] += seconds[c];
-      seconds[c] = 0.0;
-    }
+    if (!balance_work_)
+      for (const auto& seconds : cell_seconds_) cell_cost_[c] += seconds[c];
+    else
+      cell_cost_[c] += nominal_work(c);
+    for (auto& seconds : cell_seconds_) seconds[c] = 0.0;
+    for (auto& counts : cell_counts_) counts[c] = 0.0;
     if (hydro_) {
       const HydroCellWork& w = hydro_->work(static_cast<int>(c));
       hydro_work_.density_evaluations += w.density_evaluations;

@@ -5,6 +5,8 @@
             the same way whatever the cells, chunks and domains (1 rank with other cells too);
   gravity:  a Plummer sphere's accelerations agree within the tree's force error;
   evrard:   SPH with gravity, positions, densities and accelerations close after many steps;
+  reproducible: with domain.balance: work, the same run on 3 ranks twice (Evrard, SPH and
+            gravity, domains cut again several times) gives bitwise the same snapshots;
   failure:  an error on one rank ends every rank with one error line, no hang.
 Usage: mpi_physics.py CASE"""
 import os
@@ -224,6 +226,31 @@ tasks: {cell_max_particles: 64}
         drho = np.max(np.abs(got["Density"] / ref["Density"] - 1))
         check(drho < 1e-10, f"np{ranks} from the IC file: densities differ by {drho:.2e}")
     print("ok: an HDF5 IC file read in parallel on 2 and 3 ranks gives the 1-rank run")
+
+
+def case_reproducible(cwd):
+    # A low imbalance threshold makes the domains be cut again at most rebuilds, from the
+    # deterministic work counts; with measured seconds two such runs differ at rounding level.
+    cfg = write(Path(cwd, "evrard.yaml"), UNITS + """ics: {generator: evrard, n: 12, periodic: false}
+time: {end: 0.5}
+gravity: {softening: 0.01}
+output: {times: [0.5]}
+tasks: {cell_max_particles: 100}
+domain: {balance: work, imbalance_threshold: 1.01}
+""")
+    snapshots = []
+    for name in ("first", "second"):
+        out, text = run_on(3, cfg, cwd, name)
+        decompositions = [int(line.split(" decompositions")[0].split()[-1])
+                          for line in text.splitlines() if line.startswith("domains:")]
+        check(decompositions and decompositions[0] >= 2,
+              f"{name}: the domains were cut {decompositions} times; the test needs two or more")
+        snapshots.append(out / "snapshot_0001.hdf5")
+    with h5py.File(snapshots[0], "r") as a, h5py.File(snapshots[1], "r") as b:
+        for field in a["PartType0"]:
+            check(np.array_equal(a["PartType0"][field][...], b["PartType0"][field][...]),
+                  f"PartType0/{field} differs between two equal runs on 3 ranks")
+    print("ok: two equal 3-rank runs balanced on work counts give bitwise the same snapshots")
 
 
 def case_failure(cwd):

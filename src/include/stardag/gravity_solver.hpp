@@ -38,6 +38,8 @@ class GravitySolver {
   std::uint64_t walk_cell(int cell, Particles& particles, bool first_step, IsActive&& is_active);
 
   std::uint64_t interactions() const;  // since the last reset_counters()
+  // The interactions of the cell's walks since the last take (a deterministic cost).
+  std::uint64_t take_interactions(int cell);
   void reset_counters();
 
  private:
@@ -61,6 +63,7 @@ class GravitySolver {
   std::optional<physics::gravity::EwaldTable> ewald_;
 
   const CellTree* cells_ = nullptr;
+  std::vector<std::uint64_t> cell_interactions_;  // per top-level cell, written by its walk
   IntegerFrame frame_;
   // One tree per (cell, species), at slot(cell, species); empty trees have no particles.
   std::vector<physics::gravity::CellTree> trees_;
@@ -79,6 +82,7 @@ std::uint64_t GravitySolver::walk_cell(int cell, Particles& particles, bool firs
                                        IsActive&& is_active) {
   Scratch& scratch = scratch_.local();
   const Cell& c = cells_->cells[cells_->top_level[cell]];
+  const std::uint64_t before = scratch.stats.interactions();  // this thread's, so this cell's
   std::uint64_t n = 0;
   for (Species s : kAllSpecies) {
     const int k = static_cast<int>(s);
@@ -89,6 +93,7 @@ std::uint64_t GravitySolver::walk_cell(int cell, Particles& particles, bool firs
     if (!scratch.index.empty())
       n += walk_species(cell, s, store, first_step, scratch.index, scratch);
   }
+  cell_interactions_[cell] += scratch.stats.interactions() - before;
   return n;
 }
 

@@ -162,6 +162,7 @@ class Simulation {
   double step_middle_time(const ParticleStore& store, std::size_t i) const;
   double max_step_of(const ParticleStore& store, std::size_t i) const;
   // The particle's potential predicted to now (its own, if active).
+  double nominal_work(std::size_t cell);
   double potential_now(const ParticleStore& store, std::size_t i) const;
   // Gravity plus, for gas under SPH, the hydrodynamical acceleration.
   std::array<double, 3> total_acceleration(const ParticleStore& store, std::size_t i) const;
@@ -177,6 +178,7 @@ class Simulation {
   int rank_ = 0, ranks_ = 1;
   MPI_Comm comm_ = MPI_COMM_NULL;  // a duplicate of the world's, for the halo messages
   std::string domain_method_;
+  bool balance_work_;  // domain.balance: work counts instead of measured seconds
   double imbalance_threshold_;
   int domain_level_;
   double memory_cap_;
@@ -206,14 +208,16 @@ class Simulation {
   std::vector<int> cell_of_gas_;  // the top-level cell of each gas particle
   std::array<std::vector<std::uint64_t>, kNumSpecies> keys_;  // at the last rebuild
   std::vector<double> planned_h_max_;  // the cell's largest h when the halo was planned
-  std::vector<double> cell_cost_;      // measured task seconds since the rebuild
+  std::vector<double> cell_cost_;  // task seconds (or nominal work) since the rebuild
   std::vector<Peer> peers_;
   std::unique_ptr<tasks::MessageThread> messages_;
 
   HydroCellWork hydro_work_;
   std::array<double, 4> sph_task_seconds_{};
-  // Per kind and cell, the task's seconds this step (each slot written by one task).
+  // Per kind and cell, the task's seconds and the count it returned this step (each slot
+  // written by one task).
   std::array<std::vector<double>, tasks::kNumTaskKinds> cell_seconds_;
+  std::array<std::vector<double>, tasks::kNumTaskKinds> cell_counts_;
   long long updates_ = 0;
   Tick now_ = 0;
   Tick drifted_to_ = 0;
