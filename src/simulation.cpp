@@ -597,8 +597,8 @@ double Simulation::nominal_work(std::size_t c) {
                         TaskKind::limiter, TaskKind::gravity})
     work += kParticleSeconds * cell_counts_[static_cast<int>(kind)][c];
   if (gravity_)
-    work += kInteractionSeconds *
-            static_cast<double>(gravity_->take_interactions(static_cast<int>(c)));
+    work +=
+        kInteractionSeconds * static_cast<double>(gravity_->take_interactions(static_cast<int>(c)));
   if (hydro_) {
     const HydroCellWork& w = hydro_->work(static_cast<int>(c));
     work += kPairSeconds * static_cast<double>(w.density_pairs + w.force_pairs);

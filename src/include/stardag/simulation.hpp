@@ -208,7 +208,7 @@ class Simulation {
   std::vector<int> cell_of_gas_;  // the top-level cell of each gas particle
   std::array<std::vector<std::uint64_t>, kNumSpecies> keys_;  // at the last rebuild
   std::vector<double> planned_h_max_;  // the cell's largest h when the halo was planned
-  std::vector<double> cell_cost_;  // task seconds (or nominal work) since the rebuild
+  std::vector<double> cell_cost_;      // task seconds (or nominal work) since the rebuild
   std::vector<Peer> peers_;
   std::unique_ptr<tasks::MessageThread> messages_;
 
