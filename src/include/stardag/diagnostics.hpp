@@ -10,6 +10,8 @@ struct Totals {
   double e_pot = 0.0;
   std::array<double, 3> momentum{0.0, 0.0, 0.0};
   double mass = 0.0;
+  double gravity_power = 0.0;  // sum of m a_grav . v: the potential energy falls at this rate
+  double particles = 0.0;
 };
 
 }  // namespace stardag

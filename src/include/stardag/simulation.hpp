@@ -162,6 +162,7 @@ class Simulation {
   double step_middle_time(const ParticleStore& store, std::size_t i) const;
   double max_step_of(const ParticleStore& store, std::size_t i) const;
   // The particle's potential predicted to now (its own, if active).
+  double potential_energy_row(const StepReport& report);
   double nominal_work(std::size_t cell);
   double potential_now(const ParticleStore& store, std::size_t i) const;
   // Gravity plus, for gas under SPH, the hydrodynamical acceleration.
@@ -213,6 +214,8 @@ class Simulation {
   std::unique_ptr<tasks::MessageThread> messages_;
 
   HydroCellWork hydro_work_;
+  double potential_row_ = 0.0;      // the potential energy of the last statistics row
+  double gravity_power_row_ = 0.0;  // and sum m a_grav . v there
   std::array<double, 4> sph_task_seconds_{};
   // Per kind and cell, the task's seconds and the count it returned this step (each slot
   // written by one task).
