@@ -20,7 +20,8 @@
                    an Evrard sphere and a uniform lattice from IC files without SmoothingLength:
                    start densities as with it (1e-3), h from the neighbour equation;
   evrard           Evrard collapse of 2176 particles to t = 3: start energies as expected,
-                   total energy kept to 1%, thermal energy peaking between t = 0.8 and 1.3;
+                   total energy kept to 1% on synchronised and on all rows, thermal energy
+                   peaking between t = 0.8 and 1.3;
   gresho           Gresho-Chan vortex at n = 16 and 32 to t = 1: L1(v_phi) falls with n;
   reference_sph    a Sedov blast on a 16^3 lattice and a Sod tube between glasses (rectangular
                    box), every particle on one step, against scripts/hydro/reference_sph.py,
@@ -228,10 +229,14 @@ def case_evrard(cwd):
         failures.append(f"E_therm(0) = {s['e_therm']}, expected {s['e_therm_expected']}")
     if not abs(s["e_pot_error_vs_direct_sum"]) < 1e-3:
         failures.append(f"E_pot(0) = {s['e_pot']:.6f}, direct sum {s['e_pot_direct_sum']:.6f}")
-    # The target: total energy constant to 1% through t = 3 (synchronised rows; on
-    # the others inactive particles keep the potential of their last force computation).
+    # The target: total energy constant to 1% through t = 3, on the synchronised rows
+    # (exact) and on every row, where the potential energy continues the last exact sum with
+    # dW/dt (0.51%; predicting each sleeping particle's potential gave 1.03%).
     if not d["max_synchronised_rows"] < 0.01:
         failures.append(f"total energy drifted by {d['max_synchronised_rows']:.2e} (limit 1%)")
+    if not d["max_all_rows"] < 0.01:
+        failures.append(f"total energy on some row off by {d['max_all_rows']:.2e} at t = "
+                        f"{d['time_of_max_all_rows']:.3f} (limit 1%)")
     # The bounce: the thermal energy peaks at t ~ 1.1 (Evrard 1988; Springel 2005, fig. 11).
     if not 0.8 <= f["e_therm_peak_time"] <= 1.3:
         failures.append(f"E_therm peaks at t = {f['e_therm_peak_time']:.3f}, not in [0.8, 1.3]")
