@@ -816,7 +816,9 @@ std::uint64_t Simulation::statistics_cell(int c) {
                      totals.mass += m;
                      totals.particles += 1.0;
                      if (gravity_) {
-                       totals.e_pot += 0.5 * m * potential_now(store, i);
+                       // Exact on the rows where every particle is active, the only rows
+                       // that use it (potential_energy_row).
+                       totals.e_pot += 0.5 * m * store.real(Field::potential)[i];
                        const double* g = &store.real(Field::acceleration)[3 * i];
                        double power = 0.0;
                        for (int k = 0; k < 3; ++k) power += g[k] * (v[k] + a[k] * lag);
@@ -834,26 +836,6 @@ std::uint64_t Simulation::statistics_cell(int c) {
                    });
   cell_totals_[c] = totals;
   return cells_.cells[cells_.top_level[c]].count();
-}
-
-double Simulation::potential_now(const ParticleStore& store, std::size_t i) const {
-  const double phi = store.real(Field::potential)[i];
-  if (active(store, i)) return phi;
-  // Computed at the start of the particle's step. The total potential energy W changes at
-  // dW/dt = -sum_j m_j a_j . v_j, twice what the particle's own motion through the field
-  // contributes to its potential (the rest comes from the others' motion); predicting each
-  // potential with twice its own term makes the sum first-order exact when most of the
-  // particles sleep, as they do on the rows where this matters.
-  const double begin = timeline_.time(store.integer(Field::step_begin)[i]);
-  const double elapsed = timeline_.time(now_) - begin;
-  const double at = begin + 0.5 * elapsed;  // the velocity over [begin, now]
-  const double lag = at - step_middle_time(store, i);
-  const double* v = &store.real(Field::velocities)[3 * i];
-  const double* g = &store.real(Field::acceleration)[3 * i];
-  const std::array<double, 3> a = total_acceleration(store, i);
-  double g_dot_v = 0.0;
-  for (int k = 0; k < 3; ++k) g_dot_v += g[k] * (v[k] + a[k] * lag);
-  return phi - 2.0 * g_dot_v * elapsed;
 }
 
 std::uint64_t Simulation::time_step_cell(int c) {

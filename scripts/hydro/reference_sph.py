@@ -110,14 +110,11 @@ class ReferenceSPH:
                 i, j = self.gather_pairs(reach)
         else:
             sys.exit("reference_sph: smoothing lengths did not converge")
-        keep = self.separations(i, j)
-        r = np.sqrt((keep ** 2).sum(axis=1))
-        inside = r < h[i]
-        i, j, d, r = i[inside], j[inside], keep[inside], r[inside]
-        self.h = h
-        self.rho = np.bincount(i, self.m[j] * kernel(r / h[i])[0] / h[i] ** 3, self.n)
-        _, drho_dh = self.kernel_sums(i, j, h)
-        self.f = 1.0 / (1.0 + h / (3.0 * self.rho) * drho_dh)
+        # The last loop's sums are those at the converged h (pairs beyond h add zeros).
+        self.h, self.rho = h, rho
+        self.f = 1.0 / (1.0 + h / (3.0 * rho) * drho_dh)
+        d = self.separations(i, j)
+        r = np.sqrt((d ** 2).sum(axis=1))
         # div v and curl v with the density loop's gradient of W(h_i), weights m_j / rho_i.
         dv = velocity[i] - velocity[j]
         gradient = (self.m[j] * kernel(r / h[i])[1] / h[i] ** 4 / np.maximum(r, 1e-300))[:, None] * d

@@ -161,10 +161,10 @@ class Simulation {
   bool active(const ParticleStore& store, std::size_t i) const;
   double step_middle_time(const ParticleStore& store, std::size_t i) const;
   double max_step_of(const ParticleStore& store, std::size_t i) const;
-  // The particle's potential predicted to now (its own, if active).
+  // The potential energy a statistics row reports (exact sum or its continuation).
   double potential_energy_row(const StepReport& report);
+  // The cell's work this step at nominal unit costs (domain.balance: work).
   double nominal_work(std::size_t cell);
-  double potential_now(const ParticleStore& store, std::size_t i) const;
   // Gravity plus, for gas under SPH, the hydrodynamical acceleration.
   std::array<double, 3> total_acceleration(const ParticleStore& store, std::size_t i) const;
   // Kicks velocity (and, for gas under SPH, entropy) of particle i over dt.
