@@ -68,7 +68,7 @@ add_subdirectory(src)
 add_subdirectory(io)
 add_subdirectory(tasks)
 
-add_executable(stardag src/main.cpp)
+add_executable(stardag src/app/main.cpp)
 target_link_libraries(stardag PRIVATE stardag_engine stardag_warnings)
 
 if(STARDAG_BUILD_TESTS)

@@ -1,31 +1,42 @@
-# stardag_core: the data every layer shares (config, units, particle store, headers).
+# The layers of src/, each a library whose include directory only its users see:
+#   core/    the data every layer shares (config, units, particle store, cells, timeline,
+#            snapshot headers): io/ links this and nothing above it
+#   modules/ the physics families as the engine runs them on cells (gravity, hydro)
+#   engine/  the run: step control, rebuilds, domains, the halo, the integrator, outputs
+#   ics/     built-in initial conditions;  app/  the command line and main()
 add_library(stardag_core
-  config.cpp
-  config_schema.cpp
-  particles.cpp
-  peano_hilbert.cpp
-  cells.cpp
-  timeline.cpp
-  ics/generator_schema.cpp
+  core/config.cpp
+  core/config_schema.cpp
+  core/generator_schema.cpp
+  core/particles.cpp
+  core/peano_hilbert.cpp
+  core/cells.cpp
+  core/timeline.cpp
 )
-target_include_directories(stardag_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_include_directories(stardag_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/core/include)
 target_link_libraries(stardag_core PUBLIC yaml-cpp fmt::fmt TBB::tbb PRIVATE stardag_warnings)
 target_compile_definitions(stardag_core PUBLIC
   STARDAG_VERSION="${PROJECT_VERSION}" STARDAG_GIT_COMMIT="${STARDAG_GIT_COMMIT}")
 
-# stardag_engine: the run (step loop), built-in initial conditions and the command line.
 add_library(stardag_engine
-  engine.cpp
-  simulation.cpp
-  trace_output.cpp
-  output_directory.cpp
-  stop_signals.cpp
-  gravity_solver.cpp
-  hydro_solver.cpp
-  domain.cpp
-  halo.cpp
-  particle_exchange.cpp
-  cli.cpp
+  engine/engine.cpp
+  engine/simulation.cpp
+  engine/rebuild.cpp
+  engine/domains.cpp
+  engine/order_leaves.cpp
+  engine/smoothing_length_guess.cpp
+  engine/halo_payloads.cpp
+  engine/integrator.cpp
+  engine/task_bodies.cpp
+  engine/live_snapshot.cpp
+  engine/trace_output.cpp
+  engine/output_directory.cpp
+  engine/stop_signals.cpp
+  engine/domain.cpp
+  engine/halo.cpp
+  engine/particle_exchange.cpp
+  modules/gravity/gravity_solver.cpp
+  modules/hydro/hydro_solver.cpp
   ics/generators.cpp
   ics/glass.cpp
   ics/uniform.cpp
@@ -34,8 +45,12 @@ add_library(stardag_engine
   ics/evrard.cpp
   ics/gresho.cpp
   ics/plummer.cpp
+  app/cli.cpp
 )
-target_include_directories(stardag_engine PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/include)
+target_include_directories(stardag_engine PUBLIC
+  ${CMAKE_CURRENT_SOURCE_DIR}/engine/include
+  ${CMAKE_CURRENT_SOURCE_DIR}/modules/include
+  ${CMAKE_CURRENT_SOURCE_DIR}/app/include)
 target_link_libraries(stardag_engine
   PUBLIC stardag_core stardag_io stardag_tasks stardag_physics MPI::MPI_CXX TBB::tbb CLI11::CLI11
   PRIVATE stardag_warnings GSL::gsl METIS::METIS)

@@ -1,7 +1,7 @@
 #pragma once
 // Built-in initial conditions: `stardag ic PROBLEM` and `ics: {generator: PROBLEM, ...}`.
 // Each problem's parameters are the ics.<name> keys of its GeneratorSpec
-// (src/ics/generator_schema.cpp). Results depend only on the parameters: random numbers come
+// (src/core/generator_schema.cpp). Results depend only on the parameters: random numbers come
 // from a seeded mt19937_64 with an explicit conversion to double, never from the clock.
 #include "stardag/config.hpp"
 #include "stardag/snapshot.hpp"
