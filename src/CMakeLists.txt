@@ -26,7 +26,6 @@ add_library(stardag_engine
   engine/order_leaves.cpp
   engine/smoothing_length_guess.cpp
   engine/halo_payloads.cpp
-  engine/integrator.cpp
   engine/task_bodies.cpp
   engine/live_snapshot.cpp
   engine/trace_output.cpp
@@ -35,7 +34,12 @@ add_library(stardag_engine
   engine/domain.cpp
   engine/halo.cpp
   engine/particle_exchange.cpp
+  modules/registry.cpp
+  modules/gravity/gravity_module.cpp
+  modules/hydro/hydro_module.cpp
+  modules/gravity/gravity_kinds.cpp
   modules/gravity/gravity_solver.cpp
+  modules/hydro/hydro_kinds.cpp
   modules/hydro/hydro_solver.cpp
   ics/generators.cpp
   ics/glass.cpp

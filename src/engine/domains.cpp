@@ -128,12 +128,12 @@ HaloPlan Simulation::import_copies(std::array<std::vector<std::uint64_t>, kNumSp
       bounds.push_back(b);
     }
   HaloOptions options;
-  options.hydro = hydro_.has_value();
-  options.gravity = gravity_.has_value();
+  options.hydro = hydro_ != nullptr;
+  options.gravity = gravity_ != nullptr;
   options.periodic_box = periodic_box_;
   const HaloPlan plan = plan_halo(bounds, options, comm_);
-  exchanged_.fill(gravity_.has_value());
-  exchanged_[g] = gravity_.has_value() || hydro_.has_value();
+  exchanged_.fill(gravity_ != nullptr);
+  exchanged_[g] = gravity_ != nullptr || hydro_ != nullptr;
   copies_ = import_halo(
       state_.particles, keys, plan, exchanged_, periodic_box_, cube_width(),
       [this](std::uint64_t key) { return domains_.owner(key) == rank_; }, frame_, comm_);

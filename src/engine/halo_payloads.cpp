@@ -39,7 +39,7 @@ std::size_t Simulation::payload_size(int phase,
 
 void Simulation::pack(Peer& peer, int phase) {
   double* out = peer.outbox[phase].data();
-  HydroSolver* hydro = hydro_ ? &*hydro_ : nullptr;
+  HydroSolver* hydro = hydro_;
   for (Species s : kAllSpecies) {
     const int k = static_cast<int>(s);
     if (!exchanged_[k]) continue;
@@ -95,7 +95,7 @@ void Simulation::pack(Peer& peer, int phase) {
 
 std::uint64_t Simulation::unpack(Peer& peer, int phase) {
   const double* in = peer.inbox[phase].data();
-  HydroSolver* hydro = hydro_ ? &*hydro_ : nullptr;
+  HydroSolver* hydro = hydro_;
   std::uint64_t n = 0;
   for (Species s : kAllSpecies) {
     const int k = static_cast<int>(s);
@@ -139,12 +139,11 @@ std::uint64_t Simulation::unpack(Peer& peer, int phase) {
 }
 
 tasks::TaskGraph::Start Simulation::make_message(tasks::TaskKind kind, int rank) {
-  using tasks::TaskKind;
-  const int phase = kind == TaskKind::send_positions || kind == TaskKind::receive_positions   ? 0
-                    : kind == TaskKind::send_densities || kind == TaskKind::receive_densities ? 1
-                                                                                              : 2;
-  const bool send = kind == TaskKind::send_positions || kind == TaskKind::send_densities ||
-                    kind == TaskKind::send_bins;
+  // The phase by the kind's name: send_/receive_ positions, densities or bins.
+  const std::string& name = kinds_.info(kind).name;
+  const bool send = name.starts_with("send_");
+  const std::string_view what = std::string_view(name).substr(name.find('_') + 1);
+  const int phase = what == "positions" ? 0 : what == "densities" ? 1 : 2;
   constexpr int kTag = 7100;  // + phase
   return [this, rank, phase, send](std::function<void()> done) {
     Peer& peer = peer_of(rank);

@@ -111,18 +111,13 @@ std::span<const double> LiveSnapshot::real(Species s, Field f, std::vector<doubl
     for (std::size_t j = 0; j < own.size(); ++j)
       for (int k = 0; k < 3; ++k) scratch[3 * j + k] += hydro[3 * own[j] + k];
   } else if (f == Field::velocities) {
-    const double t = simulation_.timeline_.time(simulation_.now_);
-    const auto gravity = store.real(Field::acceleration);
-    const auto hydro = sph ? store.real(Field::hydro_acceleration) : std::span<const double>{};
+    const Integrator& integrator = simulation_.integrator_;
     for (std::size_t j = 0; j < own.size(); ++j) {
       const std::size_t i = own[j];
-      if (simulation_.active(store, i)) continue;
-      const double lag = t - simulation_.step_middle_time(store, i);
-      for (int k = 0; k < 3; ++k) {
-        double a = gravity[3 * i + k];
-        if (sph) a += hydro[3 * i + k];
-        scratch[3 * j + k] += a * lag;
-      }
+      if (integrator.active(store, i)) continue;
+      const double lag = integrator.prediction_interval(store, i);
+      const std::array<double, 3> a = integrator.acceleration(store, i);
+      for (int k = 0; k < 3; ++k) scratch[3 * j + k] += a[k] * lag;
     }
   } else if (f == Field::time_step) {
     const auto bins = store.integer(Field::time_bin);

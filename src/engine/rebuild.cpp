@@ -109,22 +109,19 @@ void Simulation::rebuild(bool rekey) {
   keys_ = keys;
   if (stable_keys_) assign_order_leaves();
   make_peers(plan);
-  if (gravity_) gravity_->reset(cells_, frame_);
-  if (hydro_) {
-    hydro_->reset(cells_, state_.particles[Species::gas].size(), timeline_.tick_length(),
-                  ranks_ > 1 ? local_cell_ : std::vector<char>{});
-  }
+  const RebuildInfo made{.cells = cells_, .frame = frame_, .local = local_cell_, .ranks = ranks_};
+  for (const auto& module : modules_) module->on_rebuild(made);
   graph_ = std::make_unique<tasks::TaskGraph>(profiler_);
   tasks::StepGraphOptions options;
-  options.gravity = gravity_.has_value();
-  options.hydro = hydro_.has_value();
+  for (const Module* module : module_of_table_) options.modules_on.push_back(module != nullptr);
   if (ranks_ > 1) {
     options.local = local_cell_;
     for (const Peer& peer : peers_)
       options.peers.push_back({peer.rank, peer.send_cells, peer.receive_cells});
   }
   tasks::build_step_graph(
-      *graph_, n, options, [this](tasks::TaskKind kind, int cell) { return make_body(kind, cell); },
+      *graph_, n, kinds_, options,
+      [this](tasks::TaskKind kind, int cell) { return make_body(kind, cell); },
       [this](tasks::TaskKind kind, int peer) { return make_message(kind, peer); });
   steps_since_rebuild_ = 0;
   rebuild_seconds_ +=

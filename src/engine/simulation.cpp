@@ -11,6 +11,9 @@
 #include "simulation_detail.hpp"
 #include "stardag/error.hpp"
 #include "stardag/halo.hpp"
+#include "stardag/modules/gravity_module.hpp"
+#include "stardag/modules/hydro_module.hpp"
+#include "stardag/modules/registry.hpp"
 #include "stardag/physics/gravity/timestep.hpp"
 #include "stardag/physics/hydro/eos.hpp"
 #include "stardag/physics/kinematics.hpp"
@@ -18,30 +21,13 @@
 
 namespace stardag {
 
-namespace {
-
-// What SPH cannot start from: the contract's error, naming the first offending particle.
-void check_gas(const ParticleStore& gas) {
-  const auto mass = gas.real(Field::masses);
-  const auto u = gas.real(Field::internal_energy);
-  const auto rho = gas.real(Field::density);
-  const auto ids = gas.ids();
-  for (std::size_t i = 0; i < gas.size(); ++i) {
-    if (!(mass[i] > 0.0))
-      fail("initial conditions: gas particle {} has mass {}; SPH needs positive masses", ids[i],
-           mass[i]);
-    if (u[i] < 0.0)
-      fail("initial conditions: gas particle {} has negative InternalEnergy {}", ids[i], u[i]);
-    if (rho[i] < 0.0)
-      fail("initial conditions: gas particle {} has negative Density {}", ids[i], rho[i]);
-  }
-}
-
-}  // namespace
-
 Simulation::Simulation(const Config& config, Snapshot initial, int threads)
-    : state_(std::move(initial)),
+    : kinds_(step_kinds()),
+      sph_kinds_{kinds_.find("density"), kinds_.find("ghost"), kinds_.find("force"),
+                 kinds_.find("limiter")},
+      state_(std::move(initial)),
       timeline_(config.real("time.begin"), config.real("time.end")),
+      integrator_(timeline_),
       max_step_(config.real("time.max_step")),
       cell_max_particles_(static_cast<std::size_t>(config.integer("tasks.cell_max_particles"))),
       rebuild_interval_(config.integer("tasks.rebuild_interval")),
@@ -57,15 +43,30 @@ Simulation::Simulation(const Config& config, Snapshot initial, int threads)
   MPI_Comm_dup(MPI_COMM_WORLD, &comm_);
   if (ranks_ > 1) messages_ = std::make_unique<tasks::MessageThread>(comm_);
   if (config.boolean("ics.periodic")) periodic_box_ = state_.header.box_size;
-  if (config.boolean("gravity.enabled")) gravity_.emplace(config, periodic_box_);
-  unsigned long long gas = state_.particles[Species::gas].size(), all_gas = 0;
-  MPI_Allreduce(&gas, &all_gas, 1, MPI_UNSIGNED_LONG_LONG, MPI_SUM, MPI_COMM_WORLD);
-  if (config.boolean("hydro.enabled") && all_gas > 0) {
-    check_gas(state_.particles[Species::gas]);
-    hydro_.emplace(config, periodic_box_);
+  unsigned long long gas = state_.particles[Species::gas].size();
+  RunFacts facts;
+  MPI_Allreduce(&gas, &facts.gas_particles, 1, MPI_UNSIGNED_LONG_LONG, MPI_SUM, MPI_COMM_WORLD);
+  const ModuleContext context{.particles = state_.particles,
+                              .cells = cells_,
+                              .integrator = integrator_,
+                              .timeline = timeline_,
+                              .cell_next_tick = cell_next_tick_,
+                              .steps = steps_,
+                              .periodic_box = periodic_box_};
+  for (const ModuleEntry& entry : registered_modules()) {
+    if (!entry.wanted(config, facts)) {
+      module_of_table_.push_back(nullptr);
+      continue;
+    }
+    modules_.push_back(entry.make(config, context, integrator_));
+    module_of_table_.push_back(modules_.back().get());
+    if (auto* g = dynamic_cast<GravityModule*>(modules_.back().get())) gravity_ = &g->solver();
+    if (auto* h = dynamic_cast<HydroModule*>(modules_.back().get())) hydro_ = &h->solver();
   }
   if (timeline_.bin_for(max_step_) < 0)
     config.fail_value("time.max_step", "is shorter than one tick of the timeline");
+  cell_seconds_.resize(kinds_.size());
+  cell_counts_.resize(kinds_.size());
   for (ParticleStore& store : state_.particles.stores) {
     // No step yet: every particle is active at the start, with a step of length zero.
     std::fill(store.integer(Field::time_bin).begin(), store.integer(Field::time_bin).end(), -1);
@@ -91,12 +92,11 @@ Simulation::~Simulation() = default;
 // makes the decomposition, and so the run, the same each time on the same ranks.
 double Simulation::nominal_work(std::size_t c) {
   constexpr double kPairSeconds = 3e-8, kInteractionSeconds = 1e-8, kParticleSeconds = 2e-8;
-  using tasks::TaskKind;
-  double work = 0.0;
-  for (TaskKind kind : {TaskKind::drift, TaskKind::kick1, TaskKind::kick2, TaskKind::time_step,
-                        TaskKind::statistics, TaskKind::density, TaskKind::ghost, TaskKind::force,
-                        TaskKind::limiter, TaskKind::gravity})
-    work += kParticleSeconds * cell_counts_[static_cast<int>(kind)][c];
+  // Counts summed first (exact in a double), then costed: the same whatever the kinds' order.
+  double particles = 0.0;
+  for (const tasks::TaskKindInfo& info : kinds_.all())
+    if (info.costs_particles) particles += cell_counts_[static_cast<std::size_t>(info.kind)][c];
+  double work = kParticleSeconds * particles;
   if (gravity_)
     work +=
         kInteractionSeconds * static_cast<double>(gravity_->take_interactions(static_cast<int>(c)));
@@ -139,13 +139,14 @@ StepReport Simulation::step_to(Tick tick, bool trace) {
     if (const int due = rebuild_due()) rebuild(due == 2);
   const double previous = timeline_.time(now_);
   now_ = tick;
+  integrator_.set_now(now_);
   if (stable_keys_) note_order_leaf_motion();
   if (trace) {
     int rank = 0;
     MPI_Comm_rank(MPI_COMM_WORLD, &rank);
     profiler_.begin_step(steps_, threads_, rank);
   }
-  if (hydro_) hydro_->begin_step(now_);
+  for (const auto& module : modules_) module->begin_step(now_);
   graph_->run();
   if (messages_ && messages_->failed()) fail("halo exchange: {}", messages_->error());
   if (trace) last_trace_ = profiler_.end_step();
@@ -171,10 +172,8 @@ StepReport Simulation::step_to(Tick tick, bool trace) {
     local.gravity_power += t.gravity_power;
     local.particles += t.particles;
     active += static_cast<long long>(cell_active_[c]);
-    using tasks::TaskKind;
-    constexpr TaskKind kSph[4] = {TaskKind::density, TaskKind::ghost, TaskKind::force,
-                                  TaskKind::limiter};
-    for (int k = 0; k < 4; ++k) sph_task_seconds_[k] += cell_seconds_[static_cast<int>(kSph[k])][c];
+    for (int k = 0; k < 4; ++k)
+      sph_task_seconds_[k] += cell_seconds_[static_cast<std::size_t>(sph_kinds_[k])][c];
     if (!balance_work_)
       for (const auto& seconds : cell_seconds_) cell_cost_[c] += seconds[c];
     else

@@ -24,83 +24,45 @@ tasks::TaskGraph::Body Simulation::timed(tasks::TaskKind kind, int cell, Fn&& bo
   return [this, kind, cell, body = std::forward<Fn>(body)] {
     const auto start = std::chrono::steady_clock::now();
     const std::uint64_t n = body();
-    cell_seconds_[static_cast<int>(kind)][cell] +=
+    cell_seconds_[static_cast<std::size_t>(kind)][cell] +=
         std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-    cell_counts_[static_cast<int>(kind)][cell] += static_cast<double>(n);
+    cell_counts_[static_cast<std::size_t>(kind)][cell] += static_cast<double>(n);
     return n;
   };
 }
 
 tasks::TaskGraph::Body Simulation::make_body(tasks::TaskKind kind, int cell) {
-  using tasks::TaskKind;
-  switch (kind) {
-    case TaskKind::drift:
-      return timed(kind, cell, [this, cell] { return drift_cell(cell); });
-    case TaskKind::gravity_tree:
-      return timed(kind, cell,
-                   [this, cell] { return gravity_->build_cell(cell, state_.particles); });
-    case TaskKind::gravity_top:
-      return [this] {
-        gravity_->build_top(state_.particles);
-        return std::uint64_t{1};
-      };
-    case TaskKind::gravity:
-      return timed(kind, cell, [this, cell] { return gravity_cell(cell); });
-    case TaskKind::density:
-      return timed(kind, cell, [this, cell] { return density_cell(cell); });
-    case TaskKind::ghost:
-      return timed(kind, cell, [this, cell] { return ghost_cell(cell); });
-    case TaskKind::force:
-      return timed(kind, cell, [this, cell] { return force_cell(cell); });
-    case TaskKind::limiter:
-      return timed(kind, cell, [this, cell] { return limiter_cell(cell); });
-    case TaskKind::kick2:
-      return timed(kind, cell, [this, cell] { return kick2_cell(cell); });
-    case TaskKind::statistics:
-      return timed(kind, cell, [this, cell] { return statistics_cell(cell); });
-    case TaskKind::time_step:
-      return timed(kind, cell, [this, cell] { return time_step_cell(cell); });
-    case TaskKind::kick1:
-      return timed(kind, cell, [this, cell] { return kick1_cell(cell); });
-    case TaskKind::import_positions:
-      return [this, cell] { return unpack(peer_of(cell), 0); };
-    case TaskKind::import_densities:
-      return [this, cell] { return unpack(peer_of(cell), 1); };
-    case TaskKind::import_bins:
-      return [this, cell] { return unpack(peer_of(cell), 2); };
-    default:
-      return nullptr;
-  }
+  const tasks::EngineKinds& engine = kinds_.engine();
+  if (kind == engine.drift) return timed(kind, cell, [this, cell] { return drift_cell(cell); });
+  if (kind == engine.kick2) return timed(kind, cell, [this, cell] { return kick2_cell(cell); });
+  if (kind == engine.statistics)
+    return timed(kind, cell, [this, cell] { return statistics_cell(cell); });
+  if (kind == engine.time_step)
+    return timed(kind, cell, [this, cell] { return time_step_cell(cell); });
+  if (kind == engine.kick1) return timed(kind, cell, [this, cell] { return kick1_cell(cell); });
+  if (kind == engine.import_positions) return [this, cell] { return unpack(peer_of(cell), 0); };
+  const tasks::TaskKindInfo& info = kinds_.info(kind);
+  // The halo's imports are the engine's (the payloads: halo_payloads.cpp).
+  if (info.name == "import_densities") return [this, cell] { return unpack(peer_of(cell), 1); };
+  if (info.name == "import_bins") return [this, cell] { return unpack(peer_of(cell), 2); };
+  Module* module =
+      info.module >= 0 ? module_of_table_[static_cast<std::size_t>(info.module)] : nullptr;
+  if (!module) return nullptr;
+  tasks::TaskGraph::Body body = module->make_body(kind, info.name, cell);
+  // A cell's tasks keep their seconds and counts for the domain costs.
+  if (body && info.per == tasks::Per::cell) return timed(kind, cell, std::move(body));
+  return body;
 }
 
-std::uint64_t Simulation::density_cell(int c) {
-  ParticleStore& gas = state_.particles[Species::gas];
-  return hydro_->density_cell(c, gas, [&](std::size_t i) { return active(gas, i); });
-}
-
-std::uint64_t Simulation::ghost_cell(int c) {
-  return hydro_->ghost_cell(c, state_.particles[Species::gas], steps_ == 0);
-}
-
-std::uint64_t Simulation::force_cell(int c) {
-  ParticleStore& gas = state_.particles[Species::gas];
-  return hydro_->force_cell(c, gas, [&](std::size_t i) { return active(gas, i); });
-}
-
-std::uint64_t Simulation::limiter_cell(int c) {
-  return hydro_->limiter_cell(c, state_.particles[Species::gas], timeline_);
-}
-
-std::uint64_t Simulation::gravity_cell(int c) {
-  if (cell_next_tick_[c] != now_) return 0;
-  return gravity_->walk_cell(
-      c, state_.particles, steps_ == 0,
-      [this](const ParticleStore& store, std::size_t i) { return active(store, i); });
+double Simulation::max_step_of(const ParticleStore& store, std::size_t i) const {
+  double dt = max_step_;
+  for (const auto& module : modules_) dt = std::min(dt, module->max_step(store, i));
+  return dt;
 }
 
 std::uint64_t Simulation::drift_cell(int c) {
   const Cell& cell = cells_.cells[cells_.top_level[c]];
-  const double dt = timeline_.time(now_) - timeline_.time(drifted_to_);
+  const double dt = integrator_.drift_interval(drifted_to_);
   if (dt != 0.0) {
     double fastest = 0.0;
     for (Species s : kAllSpecies) {
@@ -115,27 +77,19 @@ std::uint64_t Simulation::drift_cell(int c) {
     }
     cell_moved_[c] += fastest * dt;
   }
-  if (hydro_) {
-    // Predictions and the gas boxes (of the drifted positions) are needed every step, the
-    // first (dt = 0) included.
-    const double t = timeline_.time(now_);
-    ParticleStore& gas = state_.particles[Species::gas];
-    hydro_->predict_cell(
-        c, gas, dt, [&](std::size_t i) { return t - step_middle_time(gas, i); },
-        [&](std::size_t i) { return active(gas, i); });
-  }
-  return dt != 0.0 ? cell.count() : (hydro_ ? cell.count(Species::gas) : 0);
+  std::uint64_t n = dt != 0.0 ? cell.count() : 0;
+  for (const auto& module : modules_) n = std::max(n, module->after_drift(c, dt));
+  return n;
 }
 
 std::uint64_t Simulation::kick2_cell(int c) {
   cell_active_[c] = 0;
   if (cell_next_tick_[c] != now_) return 0;
-  const double t = timeline_.time(now_);
   std::uint64_t n = 0;
   for_each_in_cell(cells_.cells[cells_.top_level[c]], state_.particles,
                    [&](ParticleStore& store, std::size_t i) {
-                     if (!active(store, i)) return;
-                     kick_particle(store, i, t - step_middle_time(store, i));
+                     if (!integrator_.active(store, i)) return;
+                     integrator_.closing_kick(store, i);
                      ++n;
                    });
   cell_active_[c] = n;
@@ -144,50 +98,37 @@ std::uint64_t Simulation::kick2_cell(int c) {
 
 std::uint64_t Simulation::statistics_cell(int c) {
   // Velocities of particles between kicks are predicted to now; those just kicked are there.
-  const double t = timeline_.time(now_);
+  const Cell& cell = cells_.cells[cells_.top_level[c]];
   Totals totals;
-  for_each_in_cell(cells_.cells[cells_.top_level[c]], state_.particles,
-                   [&](ParticleStore& store, std::size_t i) {
-                     const double m = store.real(Field::masses)[i];
-                     const double* v = &store.real(Field::velocities)[3 * i];
-                     const std::array<double, 3> a = total_acceleration(store, i);
-                     const double lag = active(store, i) ? 0.0 : t - step_middle_time(store, i);
-                     double v2 = 0.0;
-                     for (int k = 0; k < 3; ++k) {
-                       const double vk = v[k] + a[k] * lag;
-                       v2 += vk * vk;
-                       totals.momentum[k] += m * vk;
-                     }
-                     totals.e_kin += 0.5 * m * v2;
-                     totals.mass += m;
-                     totals.particles += 1.0;
-                     if (gravity_) {
-                       // Exact on the rows where every particle is active, the only rows
-                       // that use it (potential_energy_row).
-                       totals.e_pot += 0.5 * m * store.real(Field::potential)[i];
-                       const double* g = &store.real(Field::acceleration)[3 * i];
-                       double power = 0.0;
-                       for (int k = 0; k < 3; ++k) power += g[k] * (v[k] + a[k] * lag);
-                       totals.gravity_power += m * power;
-                     }
-                     if (hydro_ && store.species() == Species::gas) {
-                       // u of the entropy predicted to now (Gadget-2 writes the same).
-                       const double entropy =
-                           store.real(Field::entropy)[i] + store.real(Field::entropy_rate)[i] * lag;
-                       store.real(Field::internal_energy)[i] =
-                           hydro_->internal_energy(i, entropy, store.real(Field::density)[i]);
-                     }
-                     if (store.has(Field::internal_energy))
-                       totals.e_therm += m * store.real(Field::internal_energy)[i];
-                   });
+  for_each_in_cell(cell, state_.particles, [&](ParticleStore& store, std::size_t i) {
+    const double m = store.real(Field::masses)[i];
+    const double* v = &store.real(Field::velocities)[3 * i];
+    const std::array<double, 3> a = integrator_.acceleration(store, i);
+    const double lag = integrator_.lag(store, i);
+    double v2 = 0.0;
+    for (int k = 0; k < 3; ++k) {
+      const double vk = v[k] + a[k] * lag;
+      v2 += vk * vk;
+      totals.momentum[k] += m * vk;
+    }
+    totals.e_kin += 0.5 * m * v2;
+    totals.mass += m;
+    totals.particles += 1.0;
+  });
+  // The modules' figures (potential energy; the gas's internal energies), then the thermal
+  // energy of what they made.
+  for (const auto& module : modules_) module->add_statistics(c, totals);
+  for_each_in_cell(cell, state_.particles, [&](ParticleStore& store, std::size_t i) {
+    if (store.has(Field::internal_energy))
+      totals.e_therm += store.real(Field::masses)[i] * store.real(Field::internal_energy)[i];
+  });
   cell_totals_[c] = totals;
-  return cells_.cells[cells_.top_level[c]].count();
+  return cell.count();
 }
 
 std::uint64_t Simulation::time_step_cell(int c) {
-  // Bins of the gas, changed or not, are what the limiters nearby compare with.
   const auto note_bins = [&] {
-    if (hydro_) hydro_->note_bins(c, state_.particles[Species::gas]);
+    for (const auto& module : modules_) module->after_time_steps(c);
   };
   if (cell_active_[c] == 0) {
     note_bins();
@@ -200,7 +141,7 @@ std::uint64_t Simulation::time_step_cell(int c) {
       [&](ParticleStore& store, std::size_t i) {
         auto bins = store.integer(Field::time_bin);
         auto begins = store.integer(Field::step_begin);
-        if (active(store, i)) {
+        if (integrator_.active(store, i)) {
           const double dt = max_step_of(store, i);
           const int bin = timeline_.bin_for(dt);
           if (bin < 0)
@@ -220,56 +161,26 @@ std::uint64_t Simulation::kick1_cell(int c) {
   const Cell& cell = cells_.cells[cells_.top_level[c]];
   // A sleeper woken onto a step that starts now needs its opening kick even in a cell where
   // no step ended now.
-  const bool woken_now = hydro_ && apply_wake_ups(c);
+  bool woken_now = false;
+  for (const auto& module : modules_) {
+    bool changed = false;
+    woken_now = module->before_opening_kicks(c, changed) || woken_now;
+    if (!changed) continue;
+    Tick next = kTimelineTicks;
+    for_each_in_cell(cell, state_.particles, [&](ParticleStore& store, std::size_t i) {
+      next = std::min(next, store.integer(Field::step_begin)[i] +
+                                step_length(store.integer(Field::time_bin)[i]));
+    });
+    cell_next_tick_[c] = next;
+  }
   if (cell_active_[c] == 0 && !woken_now) return 0;
-  const double t = timeline_.time(now_);
   std::uint64_t n = 0;
   for_each_in_cell(cell, state_.particles, [&](ParticleStore& store, std::size_t i) {
     if (store.integer(Field::step_begin)[i] != now_) return;
-    kick_particle(store, i, step_middle_time(store, i) - t);
+    integrator_.opening_kick(store, i);
     ++n;
   });
   return n;
-}
-
-bool Simulation::apply_wake_ups(int c) {
-  const Cell& cell = cells_.cells[cells_.top_level[c]];
-  const int g = static_cast<int>(Species::gas);
-  ParticleStore& gas = state_.particles[Species::gas];
-  auto bins = gas.integer(Field::time_bin);
-  auto begins = gas.integer(Field::step_begin);
-  auto woken_at = gas.integer(Field::woken_at);
-  bool changed = false, starts_now = false;
-  for (std::size_t i = cell.begin[g]; i < cell.end[g]; ++i) {
-    const int bin = hydro_->wake_bin(i);
-    if (bin < 0) continue;
-    changed = true;
-    woken_at[i] = now_;       // the limiters of the next step check their gas against it
-    if (begins[i] == now_) {  // active: its new step just becomes shorter
-      bins[i] = bin;
-      continue;
-    }
-    // A sleeping particle: its step is cut to end at the next tick of the shorter bin, and its
-    // opening kick corrected to the middle of that step (as SWIFT's limiter does), with the
-    // acceleration and entropy rate of its last force computation. When the new step starts
-    // now, the opening kick below gives its first half: the correction then stops at now.
-    const double old_middle = step_middle_time(gas, i);
-    const Tick length = Timeline::step_ticks(bin);
-    const Tick end = (now_ / length + 1) * length;
-    bins[i] = bin;
-    begins[i] = end - length;
-    starts_now = starts_now || begins[i] == now_;
-    const double opened_to = begins[i] == now_ ? timeline_.time(now_) : step_middle_time(gas, i);
-    kick_particle(gas, i, opened_to - old_middle);
-  }
-  if (!changed) return false;
-  Tick next = kTimelineTicks;
-  for_each_in_cell(cell, state_.particles, [&](ParticleStore& store, std::size_t i) {
-    next = std::min(
-        next, store.integer(Field::step_begin)[i] + step_length(store.integer(Field::time_bin)[i]));
-  });
-  cell_next_tick_[c] = next;
-  return starts_now;
 }
 
 }  // namespace stardag

@@ -63,8 +63,9 @@ std::vector<std::int32_t> topological_order(const GraphRecord& graph, const Succ
 
 }  // namespace
 
-std::string default_node_name(TaskKind kind, std::int32_t cell, std::int32_t other_cell) {
-  std::string name(task_kind_info(kind).name);
+std::string default_node_name(std::string_view kind_name, std::int32_t cell,
+                              std::int32_t other_cell) {
+  std::string name(kind_name);
   if (cell >= 0) {
     name += ' ';
     name += std::to_string(cell);
@@ -78,7 +79,7 @@ std::string default_node_name(TaskKind kind, std::int32_t cell, std::int32_t oth
 
 std::int32_t GraphRecord::add_node(TaskKind kind, std::int32_t cell, std::int32_t other_cell,
                                    std::string name) {
-  if (name.empty()) name = default_node_name(kind, cell, other_cell);
+  if (name.empty()) name = default_node_name(task_kind_info(kind).name, cell, other_cell);
   nodes.push_back({kind, cell, other_cell, std::move(name)});
   return static_cast<std::int32_t>(nodes.size() - 1);
 }

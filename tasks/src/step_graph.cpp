@@ -3,103 +3,89 @@
 #include <vector>
 
 namespace stardag::tasks {
+namespace {
 
-void build_step_graph(TaskGraph& graph, int cells, const StepGraphOptions& options,
-                      const BodyFactory& make_body, const MessageFactory& make_message) {
-  const auto task = [&](TaskKind kind, int cell) {
-    return graph.add(kind, cell, make_body(kind, cell));
-  };
+// The nodes of one kind: per cell (-1 where it has none), per peer, or one.
+struct KindNodes {
+  bool present = false;
+  std::vector<int> of_cell;
+  std::vector<int> of_peer;
+  int single = -1;
+};
+
+}  // namespace
+
+void build_step_graph(TaskGraph& graph, int cells, const KindTable& kinds,
+                      const StepGraphOptions& options, const BodyFactory& make_body,
+                      const MessageFactory& make_message) {
   const auto is_local = [&](int c) {
     return options.local.empty() || options.local[static_cast<std::size_t>(c)] != 0;
   };
-  const int top = options.gravity ? task(TaskKind::gravity_top, -1) : -1;
-  // SPH reads neighbouring cells, whose reach is known only once h is: hubs join the cells
-  // between the phases (drifted, ghosted, time_stepped, limited).
-  const bool hydro = options.hydro;
-  const int drifted = hydro ? graph.add_hub(TaskKind::drifted) : -1;
-  const int ghosted = hydro ? graph.add_hub(TaskKind::ghosted) : -1;
-  const int time_stepped = hydro ? graph.add_hub(TaskKind::time_stepped) : -1;
-  const int limited = hydro ? graph.add_hub(TaskKind::limited) : -1;
-  std::vector<int> drift_of(static_cast<std::size_t>(cells), -1),
-      ghost_of(static_cast<std::size_t>(cells), -1),
-      time_step_of(static_cast<std::size_t>(cells), -1),
-      tree_of(static_cast<std::size_t>(cells), -1);
-  for (int c = 0; c < cells; ++c) {
-    if (!is_local(c)) {
-      if (options.gravity) {
-        tree_of[static_cast<std::size_t>(c)] = task(TaskKind::gravity_tree, c);
-        graph.depend(tree_of[static_cast<std::size_t>(c)], top);
-      }
-      continue;
+  const auto module_on = [&](int module) {
+    return module < 0 || (static_cast<std::size_t>(module) < options.modules_on.size() &&
+                          options.modules_on[static_cast<std::size_t>(module)] != 0);
+  };
+  std::vector<KindNodes> nodes(kinds.size());
+  for (const TaskKindInfo& info : kinds.all()) {
+    if (info.kind == kinds.engine().sort || !module_on(info.module)) continue;
+    KindNodes& n = nodes[static_cast<std::size_t>(info.kind)];
+    n.present = true;
+    switch (info.per) {
+      case Per::cell:
+        n.of_cell.assign(static_cast<std::size_t>(cells), -1);
+        for (int c = 0; c < cells; ++c)
+          if (is_local(c) || info.on_copies)
+            n.of_cell[static_cast<std::size_t>(c)] =
+                graph.add(info.kind, c, make_body(info.kind, c));
+        break;
+      case Per::hub:
+        n.single = graph.add_hub(info.kind);
+        break;
+      case Per::step:
+        n.single = graph.add(info.kind, -1, make_body(info.kind, -1));
+        break;
+      case Per::peer:
+        for (const PeerExchange& peer : options.peers)
+          n.of_peer.push_back(
+              info.message
+                  ? graph.add_message(info.kind, peer.peer, make_message(info.kind, peer.peer))
+                  : graph.add(info.kind, peer.peer, make_body(info.kind, peer.peer)));
+        break;
     }
-    const int drift = task(TaskKind::drift, c);
-    const int kick2 = task(TaskKind::kick2, c);
-    const int statistics = task(TaskKind::statistics, c);
-    const int time_step = task(TaskKind::time_step, c);
-    const int kick1 = task(TaskKind::kick1, c);
-    drift_of[static_cast<std::size_t>(c)] = drift;
-    time_step_of[static_cast<std::size_t>(c)] = time_step;
-    graph.depend(drift, kick2);  // kick2 overwrites the velocities drift reads
-    if (options.gravity) {
-      const int tree = task(TaskKind::gravity_tree, c);
-      const int walk = task(TaskKind::gravity, c);
-      graph.depend(drift, tree);  // the tree of the drifted positions
-      graph.depend(tree, top);
-      graph.depend(top, walk);    // every walk reads every cell, through the top tree
-      graph.depend(walk, kick2);  // kick2 uses the new accelerations
-    }
-    if (hydro) {
-      const int density = task(TaskKind::density, c);
-      const int ghost = task(TaskKind::ghost, c);
-      const int force = task(TaskKind::force, c);
-      const int limiter = task(TaskKind::limiter, c);
-      ghost_of[static_cast<std::size_t>(c)] = ghost;
-      graph.depend(drift, drifted);  // density reads the drifted neighbours
-      graph.depend(drifted, density);
-      graph.depend(density, ghost);  // ghost finishes what density left unconverged
-      graph.depend(ghost, ghosted);  // force reads every neighbour's final density
-      graph.depend(ghosted, force);
-      graph.depend(force, kick2);             // kick2 uses the SPH accelerations and entropy rates
-      graph.depend(time_step, time_stepped);  // the limiter reads neighbours' new bins
-      graph.depend(time_stepped, limiter);
-      graph.depend(limiter, limited);  // kick1 changes bins other limiters read
-      graph.depend(limited, kick1);
-    }
-    graph.depend(kick2, statistics);      // statistics at the synchronised velocities
-    graph.depend(statistics, time_step);  // new bins change the prediction statistics uses
-    graph.depend(time_step, kick1);       // kick1 kicks by the new step
   }
-  for (const PeerExchange& peer : options.peers) {
-    // One phase of the exchange: a send after the producers of the data it carries, a
-    // receive (posted as the step starts), and the import of what arrived before `consumer`.
-    const auto phase = [&](TaskKind send_kind, TaskKind receive_kind, TaskKind import_kind,
-                           const std::vector<int>& producer_of, int consumer,
-                           int send_done_before) {
-      const int send = graph.add_message(send_kind, peer.peer, make_message(send_kind, peer.peer));
-      for (int c : peer.send_cells) graph.depend(producer_of[static_cast<std::size_t>(c)], send);
-      // The send packs its data when it starts; the data's later writers wait for it.
-      if (send_done_before >= 0) graph.depend(send, send_done_before);
-      const int receive =
-          graph.add_message(receive_kind, peer.peer, make_message(receive_kind, peer.peer));
-      const int import = task(import_kind, peer.peer);
-      graph.depend(receive, import);
-      if (consumer >= 0) graph.depend(import, consumer);
-      return import;
+  const auto cell_node = [&](const KindNodes& n, int c) {
+    return n.of_cell[static_cast<std::size_t>(c)];
+  };
+  for (const auto& [from, to] : kinds.orderings()) {
+    const KindNodes& a = nodes[static_cast<std::size_t>(from)];
+    const KindNodes& b = nodes[static_cast<std::size_t>(to)];
+    if (!a.present || !b.present) continue;
+    const Per pa = kinds.info(from).per, pb = kinds.info(to).per;
+    const bool a_single = pa == Per::hub || pa == Per::step;
+    const bool b_single = pb == Per::hub || pb == Per::step;
+    const auto depend = [&](int x, int y) {
+      if (x >= 0 && y >= 0) graph.depend(x, y);
     };
-    const int positions = phase(TaskKind::send_positions, TaskKind::receive_positions,
-                                TaskKind::import_positions, drift_of, drifted, ghosted);
-    if (options.gravity)
-      for (int c : peer.receive_cells)
-        graph.depend(positions, tree_of[static_cast<std::size_t>(c)]);
-    if (hydro) {
-      // The imports of one peer in order: the positions import remakes the copies' chunks,
-      // whose reach the densities import sets and whose bins the bins import notes.
-      const int densities = phase(TaskKind::send_densities, TaskKind::receive_densities,
-                                  TaskKind::import_densities, ghost_of, ghosted, time_stepped);
-      graph.depend(positions, densities);
-      const int bins = phase(TaskKind::send_bins, TaskKind::receive_bins, TaskKind::import_bins,
-                             time_step_of, time_stepped, limited);
-      graph.depend(densities, bins);
+    if (pa == Per::cell && pb == Per::cell) {
+      for (int c = 0; c < cells; ++c) depend(cell_node(a, c), cell_node(b, c));
+    } else if (pa == Per::cell && b_single) {
+      for (int c = 0; c < cells; ++c) depend(cell_node(a, c), b.single);
+    } else if (a_single && pb == Per::cell) {
+      for (int c = 0; c < cells; ++c) depend(a.single, cell_node(b, c));
+    } else if (a_single && b_single) {
+      depend(a.single, b.single);
+    } else if (pa == Per::cell && pb == Per::peer) {  // a send after the cells it carries
+      for (std::size_t p = 0; p < options.peers.size(); ++p)
+        for (int c : options.peers[p].send_cells) depend(cell_node(a, c), b.of_peer[p]);
+    } else if (pa == Per::peer && pb == Per::cell) {  // the copies after their import
+      for (std::size_t p = 0; p < options.peers.size(); ++p)
+        for (int c : options.peers[p].receive_cells) depend(a.of_peer[p], cell_node(b, c));
+    } else if (pa == Per::peer && pb == Per::peer) {  // the same peer's
+      for (std::size_t p = 0; p < options.peers.size(); ++p) depend(a.of_peer[p], b.of_peer[p]);
+    } else if (pa == Per::peer) {
+      for (int x : a.of_peer) depend(x, b.single);
+    } else {
+      for (int y : b.of_peer) depend(a.single, y);
     }
   }
 }

@@ -40,12 +40,13 @@ struct TaskGraph::MessageNode {
   Profiler::Tick done_tick = 0;
 };
 
-TaskGraph::TaskGraph(Profiler& profiler) : profiler_(profiler), start_(graph_) {}
+TaskGraph::TaskGraph(Profiler& profiler, const KindTable& kinds)
+    : profiler_(profiler), kinds_(kinds), start_(graph_) {}
 TaskGraph::~TaskGraph() = default;
 
 int TaskGraph::add(TaskKind kind, int cell, Body body) {
   assert(!connected_ && "tasks are added before the first run");
-  const int id = record_.add_node(kind, cell);
+  const int id = record_.add_node(kind, cell, -1, default_node_name(kinds_.info(kind).name, cell));
   bodies_.push_back(std::move(body));
   predecessors_.push_back(0);
   auto& node =
@@ -60,7 +61,7 @@ int TaskGraph::add_hub(TaskKind kind) { return add(kind, -1, nullptr); }
 int TaskGraph::add_message(TaskKind kind, int cell, Start start) {
   assert(!connected_ && "tasks are added before the first run");
   assert(start && "a message node needs a start");
-  const int id = record_.add_node(kind, cell);
+  const int id = record_.add_node(kind, cell, -1, default_node_name(kinds_.info(kind).name, cell));
   bodies_.push_back(nullptr);
   predecessors_.push_back(0);
   auto& node =

@@ -15,6 +15,7 @@
 #include <deque>
 #include <vector>
 
+#include "../unit/step_kinds_for_tests.hpp"
 #include "stardag/tasks/profiler.hpp"
 #include "stardag/tasks/task_graph.hpp"
 #include "stardag/tasks/task_kinds.hpp"
@@ -69,13 +70,15 @@ void run_stardag(benchmark::State& state, Shape shape, bool profiled) {
   std::vector<char> active(static_cast<std::size_t>(n), 1);
   Profiler profiler;
   TaskGraph graph(profiler);
-  const int source = shape == Shape::fan_out ? graph.add_hub(TaskKind::drifted) : -1;
-  const int sink = shape == Shape::fan_out ? graph.add_hub(TaskKind::drifted) : -1;
+  const int source =
+      shape == Shape::fan_out ? graph.add_hub(::stardag::test_kinds::kind("drifted")) : -1;
+  const int sink =
+      shape == Shape::fan_out ? graph.add_hub(::stardag::test_kinds::kind("drifted")) : -1;
   int previous = -1;
   for (std::int32_t i = 0; i < n; ++i) {
-    const int id = graph.add(TaskKind::drift, i, [&active, i]() -> std::uint64_t {
-      return active[static_cast<std::size_t>(i)] ? 1 : 0;
-    });
+    const int id = graph.add(
+        ::stardag::test_kinds::kind("drift"), i,
+        [&active, i]() -> std::uint64_t { return active[static_cast<std::size_t>(i)] ? 1 : 0; });
     if (shape == Shape::chain) {
       if (previous >= 0) graph.depend(previous, id);
     } else {

@@ -21,6 +21,7 @@
 #include "stardag/tasks/messages.hpp"
 #include "stardag/tasks/profiler.hpp"
 #include "stardag/tasks/task_graph.hpp"
+#include "step_kinds_for_tests.hpp"
 
 namespace {
 // Counts the message thread's polls (PMPI interposition), to see it quiet between runs.
@@ -91,32 +92,34 @@ TEST(MessageNodes, WaitForAllPredecessorsAndReleaseSuccessorsOnlyOnDone) {
   std::atomic<int> bad{0}, ran_after{0};
   std::vector<int> producers;
   for (int i = 0; i < 3; ++i) {
-    producers.push_back(g.add(TaskKind::drift, i, [&, i] {
+    producers.push_back(g.add(::stardag::test_kinds::kind("drift"), i, [&, i] {
       if (i == 0) std::this_thread::sleep_for(2ms);  // the last predecessor to finish
       ++before;
       return std::uint64_t{1};
     }));
   }
-  const int first = g.add_message(TaskKind::kick1, 0, [&](TaskGraph::Done done) {
-    if (before.load() != 3) ++bad;
-    later.call(3ms, [&, done] {
-      first_done = true;
-      done();
-    });
-    return std::uint64_t{5};
-  });
+  const int first =
+      g.add_message(::stardag::test_kinds::kind("kick1"), 0, [&](TaskGraph::Done done) {
+        if (before.load() != 3) ++bad;
+        later.call(3ms, [&, done] {
+          first_done = true;
+          done();
+        });
+        return std::uint64_t{5};
+      });
   for (int p : producers) g.depend(p, first);
   // Message after message, and a message with a predecessor but no successor.
-  const int second = g.add_message(TaskKind::kick1, 1, [&](TaskGraph::Done done) {
-    if (!first_done.load()) ++bad;
-    later.call(1ms, [&, done] {
-      second_done = true;
-      done();
-    });
-    return std::uint64_t{0};
-  });
+  const int second =
+      g.add_message(::stardag::test_kinds::kind("kick1"), 1, [&](TaskGraph::Done done) {
+        if (!first_done.load()) ++bad;
+        later.call(1ms, [&, done] {
+          second_done = true;
+          done();
+        });
+        return std::uint64_t{0};
+      });
   g.depend(first, second);
-  const int after = g.add(TaskKind::drift, 9, [&] {
+  const int after = g.add(::stardag::test_kinds::kind("drift"), 9, [&] {
     if (!first_done.load() || !second_done.load()) ++bad;
     ++ran_after;
     return std::uint64_t{1};
@@ -140,13 +143,14 @@ TEST(MessageNodes, AStartMayCallDoneItselfAndALaterCallIsIgnored) {
   TaskGraph g(profiler);
   std::atomic<int> successor_runs{0};
   TaskGraph::Done kept;
-  const int message = g.add_message(TaskKind::kick1, 0, [&](TaskGraph::Done done) {
-    done();
-    done();  // repeated: ignored
-    kept = done;
-    return std::uint64_t{3};
-  });
-  const int next = g.add(TaskKind::drift, 0, [&] {
+  const int message =
+      g.add_message(::stardag::test_kinds::kind("kick1"), 0, [&](TaskGraph::Done done) {
+        done();
+        done();  // repeated: ignored
+        kept = done;
+        return std::uint64_t{3};
+      });
+  const int next = g.add(::stardag::test_kinds::kind("drift"), 0, [&] {
     ++successor_runs;
     return std::uint64_t{1};
   });
@@ -172,15 +176,16 @@ TEST(MessageNodes, StillStartAfterATaskFailedAndTheRunRethrows) {
   TaskGraph g(profiler);
   Later later;
   std::atomic<int> starts{0}, skipped_body_ran{0};
-  const int bad = g.add(TaskKind::drift, 0,
+  const int bad = g.add(::stardag::test_kinds::kind("drift"), 0,
                         []() -> std::uint64_t { throw std::runtime_error("cell 0 failed"); });
-  const int message = g.add_message(TaskKind::kick1, 0, [&](TaskGraph::Done done) {
-    ++starts;
-    later.call(1ms, done);
-    return std::uint64_t{1};
-  });
+  const int message =
+      g.add_message(::stardag::test_kinds::kind("kick1"), 0, [&](TaskGraph::Done done) {
+        ++starts;
+        later.call(1ms, done);
+        return std::uint64_t{1};
+      });
   g.depend(bad, message);
-  const int next = g.add(TaskKind::drift, 1, [&] {
+  const int next = g.add(::stardag::test_kinds::kind("drift"), 1, [&] {
     ++skipped_body_ran;
     return std::uint64_t{1};
   });
@@ -197,10 +202,10 @@ TEST(MessageNodes, AStartThatThrowsEndsTheRunWithItsError) {
   Profiler profiler;
   TaskGraph g(profiler);
   std::atomic<int> after{0};
-  const int message = g.add_message(TaskKind::kick1, 0, [](TaskGraph::Done) -> std::uint64_t {
-    throw std::runtime_error("cannot pack");
-  });
-  const int next = g.add(TaskKind::drift, 0, [&] {
+  const int message = g.add_message(
+      ::stardag::test_kinds::kind("kick1"), 0,
+      [](TaskGraph::Done) -> std::uint64_t { throw std::runtime_error("cannot pack"); });
+  const int next = g.add(::stardag::test_kinds::kind("drift"), 0, [&] {
     ++after;
     return std::uint64_t{1};
   });
@@ -294,15 +299,17 @@ TEST(MessageThread, AMessageShorterThanExpectedEndsTheGraphAndIsReported) {
   Profiler profiler;
   TaskGraph g(profiler);
   bool consumed = false;
-  const int send = g.add_message(TaskKind::kick1, 0, [&](TaskGraph::Done done) {
-    messages.send(next, 4, out.data(), out.size(), std::move(done));
-    return std::uint64_t{1};
-  });
-  const int receive = g.add_message(TaskKind::kick1, 1, [&](TaskGraph::Done done) {
-    messages.receive(prev, 4, in.data(), in.size(), std::move(done));
-    return std::uint64_t{2};
-  });
-  const int consume = g.add(TaskKind::drift, 0, [&] {
+  const int send =
+      g.add_message(::stardag::test_kinds::kind("kick1"), 0, [&](TaskGraph::Done done) {
+        messages.send(next, 4, out.data(), out.size(), std::move(done));
+        return std::uint64_t{1};
+      });
+  const int receive =
+      g.add_message(::stardag::test_kinds::kind("kick1"), 1, [&](TaskGraph::Done done) {
+        messages.receive(prev, 4, in.data(), in.size(), std::move(done));
+        return std::uint64_t{2};
+      });
+  const int consume = g.add(::stardag::test_kinds::kind("drift"), 0, [&] {
     consumed = true;
     return std::uint64_t{1};
   });
@@ -333,7 +340,7 @@ struct Ring {
     big_out.resize(kBig);
     big_in.resize(kBig);
     relayed.resize(kSmall);
-    const int produce = graph.add(TaskKind::drift, 0, [this] {
+    const int produce = graph.add(::stardag::test_kinds::kind("drift"), 0, [this] {
       if (me == fail_rank_ && run == fail_run_) throw std::runtime_error("produce failed");
       if (run % 7 == 3) std::this_thread::sleep_for(2ms);  // a late sender
       std::this_thread::sleep_for(produce_delay);
@@ -341,42 +348,46 @@ struct Ring {
       for (std::size_t i = 0; i < kBig; ++i) big_out[i] = payload(me, run, i);
       return std::uint64_t{kSmall};
     });
-    const int send = message(TaskKind::kick1, 0, [this](TaskGraph::Done done) {
+    const int send = message(::stardag::test_kinds::kind("kick1"), 0, [this](TaskGraph::Done done) {
       messages.send(next, 1, out.data(), kSmall * sizeof(double), std::move(done));
       return std::uint64_t{kSmall};
     });
-    const int send_big = message(TaskKind::kick1, 1, [this](TaskGraph::Done done) {
-      messages.send(next, 2, big_out.data(), kBig * sizeof(double), std::move(done));
-      return std::uint64_t{kBig};
-    });
+    const int send_big =
+        message(::stardag::test_kinds::kind("kick1"), 1, [this](TaskGraph::Done done) {
+          messages.send(next, 2, big_out.data(), kBig * sizeof(double), std::move(done));
+          return std::uint64_t{kBig};
+        });
     graph.depend(produce, send);
     graph.depend(produce, send_big);
     // Receives have no predecessors: posted as the run starts.
-    receive = message(TaskKind::kick1, 2, [this](TaskGraph::Done done) {
+    receive = message(::stardag::test_kinds::kind("kick1"), 2, [this](TaskGraph::Done done) {
       messages.receive(prev, 1, in.data(), kSmall * sizeof(double), std::move(done));
       return std::uint64_t{kSmall};
     });
-    const int receive_big = message(TaskKind::kick1, 3, [this](TaskGraph::Done done) {
-      messages.receive(prev, 2, big_in.data(), kBig * sizeof(double), std::move(done));
-      return std::uint64_t{kBig};
-    });
+    const int receive_big =
+        message(::stardag::test_kinds::kind("kick1"), 3, [this](TaskGraph::Done done) {
+          messages.receive(prev, 2, big_in.data(), kBig * sizeof(double), std::move(done));
+          return std::uint64_t{kBig};
+        });
     // Message after message: the relay sends what the receive brought.
-    const int relay = message(TaskKind::kick1, 4, [this](TaskGraph::Done done) {
-      messages.send(next, 3, in.data(), kSmall * sizeof(double), std::move(done));
-      return std::uint64_t{kSmall};
-    });
+    const int relay =
+        message(::stardag::test_kinds::kind("kick1"), 4, [this](TaskGraph::Done done) {
+          messages.send(next, 3, in.data(), kSmall * sizeof(double), std::move(done));
+          return std::uint64_t{kSmall};
+        });
     graph.depend(receive, relay);
-    const int receive_relayed = message(TaskKind::kick1, 5, [this](TaskGraph::Done done) {
-      messages.receive(prev, 3, relayed.data(), kSmall * sizeof(double), std::move(done));
-      return std::uint64_t{kSmall};
-    });
-    work = graph.add(TaskKind::drift, 1, [this] {
+    const int receive_relayed =
+        message(::stardag::test_kinds::kind("kick1"), 5, [this](TaskGraph::Done done) {
+          messages.receive(prev, 3, relayed.data(), kSmall * sizeof(double), std::move(done));
+          return std::uint64_t{kSmall};
+        });
+    work = graph.add(::stardag::test_kinds::kind("drift"), 1, [this] {
       double sum = 0.0;
       for (int i = 0; i < 200000; ++i) sum += 1.0 / (1.0 + i);
       work_sum = sum;
       return std::uint64_t{1};
     });
-    const int consume = graph.add(TaskKind::drift, 2, [this] {
+    const int consume = graph.add(::stardag::test_kinds::kind("drift"), 2, [this] {
       const int prev2 = (me + 2 * ranks - 2) % ranks;
       for (std::size_t i = 0; i < kSmall; ++i) {
         if (in[i] != payload(prev, run, i)) ++wrong;
@@ -553,8 +564,8 @@ TEST(MessageGraph, PingPongLatency) {
       return std::uint64_t{1};
     };
     // Rank 0 sends, then waits for the reply; rank 1 replies to each message.
-    const int r = g.add_message(TaskKind::kick1, 2 * k, receive);
-    const int s = g.add_message(TaskKind::kick1, 2 * k + 1, send);
+    const int r = g.add_message(::stardag::test_kinds::kind("kick1"), 2 * k, receive);
+    const int s = g.add_message(::stardag::test_kinds::kind("kick1"), 2 * k + 1, send);
     if (me == 0) {
       if (previous >= 0) {
         g.depend(previous, s);

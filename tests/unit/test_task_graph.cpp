@@ -9,6 +9,7 @@
 
 #include "stardag/tasks/step_graph.hpp"
 #include "stardag/tasks/task_graph.hpp"
+#include "step_kinds_for_tests.hpp"
 
 namespace stardag::tasks {
 namespace {
@@ -43,14 +44,15 @@ std::vector<std::vector<bool>> reachability(const TaskGraph& g) {
 // Every pair of tasks whose data accesses conflict (the kinds table says what each reads
 // and writes, and over which cells) must be ordered by a path from the earlier phase.
 // Returns the pairs that are not.
-std::vector<std::string> missing_dependencies(const TaskGraph& g) {
+std::vector<std::string> missing_dependencies(const TaskGraph& g,
+                                              const KindTable& table = kind_table()) {
   const auto reach = reachability(g);
   std::vector<std::string> missing;
   const auto& nodes = g.record().nodes;
   for (std::size_t a = 0; a < nodes.size(); ++a) {
     for (std::size_t b = 0; b < nodes.size(); ++b) {
-      const TaskKindInfo& ka = task_kind_info(nodes[a].kind);
-      const TaskKindInfo& kb = task_kind_info(nodes[b].kind);
+      const TaskKindInfo& ka = table.info(nodes[a].kind);
+      const TaskKindInfo& kb = table.info(nodes[b].kind);
       if (ka.phase >= kb.phase) continue;
       const bool same_cell = nodes[a].cell == nodes[b].cell;
       const std::uint32_t b_reads_of_a = kb.reads_all | (same_cell ? kb.reads : 0u);
@@ -73,10 +75,12 @@ TaskGraph::Body counting_body(std::atomic<int>& sequence, std::vector<int>& when
   };
 }
 
+const KindTable& kinds() { return ::stardag::step_kinds(); }
+
 StepGraphOptions options(bool gravity, bool hydro) {
   StepGraphOptions o;
-  o.gravity = gravity;
-  o.hydro = hydro;
+  for (const std::string& module : kinds().modules())
+    o.modules_on.push_back(module == "gravity" ? gravity : module == "hydro" ? hydro : false);
   return o;
 }
 
@@ -94,7 +98,7 @@ TaskGraph::Start no_message(TaskKind, int) {
 TEST(StepGraph, HasEveryDependencyTheKindsDeclareAndNoCycle) {
   Profiler profiler;
   TaskGraph g(profiler);
-  build_step_graph(g, 6, options(true, false),
+  build_step_graph(g, 6, kinds(), options(true, false),
                    [](TaskKind, int) { return TaskGraph::Body([] { return 0ull; }); });
   EXPECT_EQ(g.size(), 6u * 7u + 1u);
   const auto missing = missing_dependencies(g);
@@ -105,7 +109,7 @@ TEST(StepGraph, WithSphEveryDependencyHoldsAndNoCycle) {
   for (const bool gravity : {false, true}) {
     Profiler profiler;
     TaskGraph g(profiler);
-    build_step_graph(g, 6, options(gravity, true),
+    build_step_graph(g, 6, kinds(), options(gravity, true),
                      [](TaskKind, int) { return TaskGraph::Body([] { return 0ull; }); });
     // Per cell: 5 of the step, 4 of SPH (+2 of gravity); 4 hubs (+ the top tree).
     EXPECT_EQ(g.size(), gravity ? 6u * 11u + 5u : 6u * 9u + 4u);
@@ -124,7 +128,7 @@ TEST(StepGraph, DistributedEveryDependencyHoldsAndNoCycle) {
     StepGraphOptions o = options(gravity, true);
     o.local = {1, 1, 0, 0, 1, 0};
     o.peers = {{10, {0, 1}, {2, 3}}, {11, {1, 4}, {5}}};
-    build_step_graph(g, 6, o, no_work, no_message);
+    build_step_graph(g, 6, kinds(), o, no_work, no_message);
     // 3 local cells x (5 + 4 SPH + 2 gravity), 4 hubs (+ top and 3 copy trees), 2 peers x 9.
     EXPECT_EQ(g.size(), gravity ? 3u * 11u + 5u + 3u + 18u : 3u * 9u + 4u + 18u);
     // The kinds table says sends read every cell: they read only the cells they carry, and
@@ -158,9 +162,9 @@ TEST(StepGraph, TheCheckerFindsAMissingEdgeBetweenSphCells) {
   // unordered.
   Profiler profiler;
   TaskGraph g(profiler);
-  const int ghost0 = g.add(TaskKind::ghost, 0, nullptr);
-  const int ghost1 = g.add(TaskKind::ghost, 1, nullptr);
-  const int force0 = g.add(TaskKind::force, 0, nullptr);
+  const int ghost0 = g.add(::stardag::test_kinds::kind("ghost"), 0, nullptr);
+  const int ghost1 = g.add(::stardag::test_kinds::kind("ghost"), 1, nullptr);
+  const int force0 = g.add(::stardag::test_kinds::kind("force"), 0, nullptr);
   g.depend(ghost0, force0);
   (void)ghost1;
   const auto missing = missing_dependencies(g);
@@ -170,9 +174,9 @@ TEST(StepGraph, TheCheckerFindsAMissingEdgeBetweenSphCells) {
 TEST(StepGraph, TheCheckerFindsAMissingEdge) {
   Profiler profiler;
   TaskGraph g(profiler);
-  const int drift = g.add(TaskKind::drift, 0, nullptr);
-  const int kick2 = g.add(TaskKind::kick2, 0, nullptr);
-  const int kick1 = g.add(TaskKind::kick1, 0, nullptr);
+  const int drift = g.add(::stardag::test_kinds::kind("drift"), 0, nullptr);
+  const int kick2 = g.add(::stardag::test_kinds::kind("kick2"), 0, nullptr);
+  const int kick1 = g.add(::stardag::test_kinds::kind("kick1"), 0, nullptr);
   g.depend(kick2, kick1);
   (void)drift;  // drift -> kick2 is missing: kick2 would overwrite velocities drift reads
   const auto missing = missing_dependencies(g);
@@ -188,7 +192,7 @@ TEST(StepGraph, RunsEveryTaskAfterItsPredecessorsOnManyThreads) {
   Profiler profiler;
   TaskGraph g(profiler);
   int slot = 0;
-  build_step_graph(g, cells, options(true, false),
+  build_step_graph(g, cells, kinds(), options(true, false),
                    [&](TaskKind, int) { return counting_body(sequence, when, slot++); });
   for (int repeat = 0; repeat < 3; ++repeat) {  // the graph re-arms itself
     sequence = 0;
@@ -208,10 +212,10 @@ TEST(TaskGraph, ATaskThatThrowsEndsTheRunWithItsError) {
   Profiler profiler;
   TaskGraph g(profiler);
   int after = 0;
-  const int bad = g.add(TaskKind::drift, 0, []() -> std::uint64_t {
+  const int bad = g.add(::stardag::test_kinds::kind("drift"), 0, []() -> std::uint64_t {
     throw std::runtime_error("particle 42 cannot converge");
   });
-  const int next = g.add(TaskKind::kick2, 0, [&] {
+  const int next = g.add(::stardag::test_kinds::kind("kick2"), 0, [&] {
     ++after;
     return std::uint64_t{0};
   });
@@ -235,16 +239,16 @@ TEST(TaskGraph, HubsJoinWithoutWork) {
   TaskGraph g(profiler);
   std::atomic<int> done{0};
   std::vector<int> first, second;
-  const int hub = g.add_hub(TaskKind::drifted);
+  const int hub = g.add_hub(::stardag::test_kinds::kind("drifted"));
   for (int i = 0; i < 8; ++i) {
-    first.push_back(g.add(TaskKind::drift, i, [&] {
+    first.push_back(g.add(::stardag::test_kinds::kind("drift"), i, [&] {
       ++done;
       return std::uint64_t{1};
     }));
     g.depend(first.back(), hub);
   }
   int seen_at_second = -1;
-  const int after = g.add(TaskKind::kick2, 0, [&] {
+  const int after = g.add(::stardag::test_kinds::kind("kick2"), 0, [&] {
     seen_at_second = done.load();
     return std::uint64_t{1};
   });
@@ -252,6 +256,103 @@ TEST(TaskGraph, HubsJoinWithoutWork) {
   g.run();
   EXPECT_EQ(seen_at_second, 8);
   EXPECT_EQ(g.record().edges.size(), 9u);
+}
+
+}  // namespace
+}  // namespace stardag::tasks
+
+namespace stardag::tasks {
+namespace {
+
+// A module's kinds as a test declares them: one per cell at `point`, after `after`.
+ModuleKinds one_kind(std::string module, std::string name, std::string point,
+                     std::vector<std::string> after = {"drift"}) {
+  return {.module = std::move(module),
+          .kinds = {{.name = std::move(name),
+                     .description = "a test's kind",
+                     .point = std::move(point),
+                     .after = std::move(after)}}};
+}
+
+// The message of the internal error building the table throws.
+std::string table_error(const std::vector<ModuleKinds>& modules) {
+  try {
+    KindTable table(modules);
+  } catch (const std::logic_error& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+TEST(KindTable, PlacesAModulesKindsAtTheirPointInStepOrder) {
+  const std::vector<ModuleKinds> modules = {
+      one_kind("a", "early", "after_drifts"),
+      one_kind("b", "late", "after_time_steps", {"time_step"})};
+  const KindTable table(modules);
+  const auto phase = [&](std::string_view name) { return table.info(table.find(name)).phase; };
+  EXPECT_LT(phase("import_positions"), phase("early"));
+  EXPECT_LT(phase("early"), phase("kick2"));
+  EXPECT_LT(phase("time_step"), phase("late"));
+  EXPECT_LT(phase("late"), phase("kick1"));
+  EXPECT_EQ(table.info(table.find("late")).module, 1);
+  for (std::size_t k = 0; k < table.size(); ++k)  // a kind is its row
+    EXPECT_EQ(static_cast<std::size_t>(table.all()[k].kind), k);
+}
+
+TEST(KindTable, AModuleRegisteredTwiceIsAnInternalError) {
+  const std::string error = table_error(
+      {one_kind("a", "first", "after_drifts"), one_kind("a", "second", "after_drifts")});
+  EXPECT_NE(error.find("internal"), std::string::npos) << error;
+  EXPECT_NE(error.find("module a is registered twice"), std::string::npos) << error;
+}
+
+TEST(KindTable, AKindAtAnUnknownPointIsAnInternalError) {
+  const std::string error = table_error({one_kind("a", "lost", "after_lunch")});
+  EXPECT_NE(error.find("internal"), std::string::npos) << error;
+  EXPECT_NE(error.find("unknown point 'after_lunch'"), std::string::npos) << error;
+}
+
+TEST(KindTable, ADuplicateNameAnUnknownKindOrABackwardOrderIsAnInternalError) {
+  EXPECT_NE(table_error({one_kind("a", "drift", "after_drifts")}).find("declared twice"),
+            std::string::npos);
+  EXPECT_NE(table_error({one_kind("a", "x", "after_drifts", {"nothing"})}).find("unknown kind"),
+            std::string::npos);
+  // A kind before kick2 cannot follow the time steps, which come later in the step.
+  EXPECT_NE(table_error({one_kind("a", "x", "before_kick2", {"time_step"})}).find("later"),
+            std::string::npos);
+}
+
+// The engine's modules and a module with a kind of its own: the builder joins it as declared
+// and the proof covers it.
+TEST(KindTable, AModulesKindIsInTheGraphOnlyWhenItIsOn) {
+  std::vector<ModuleKinds> modules = {::stardag::modules::hydro_kinds(),
+                                      ::stardag::modules::gravity_kinds()};
+  ModuleKinds extra = one_kind("extra", "extra_work", "before_kick2", {"force"});
+  extra.kinds[0].before = {"kick2"};
+  extra.kinds[0].reads = kHydroForces;
+  extra.kinds[0].writes = kHydroForces;
+  modules.push_back(extra);
+  const KindTable table(modules);
+  for (const bool on : {false, true}) {
+    Profiler profiler;
+    TaskGraph g(profiler, table);
+    StepGraphOptions o;
+    o.modules_on = {1, 1, on ? char{1} : char{0}};
+    build_step_graph(g, 4, table, o, no_work, no_message);
+    std::size_t extras = 0;
+    for (const auto& node : g.record().nodes) extras += node.kind == table.find("extra_work");
+    EXPECT_EQ(extras, on ? 4u : 0u);
+    // force(c) -> extra_work(c) -> kick2(c), cell by cell.
+    std::vector<std::pair<int, int>> edges(g.record().edges.begin(), g.record().edges.end());
+    const auto& nodes = g.record().nodes;
+    std::size_t joined = 0;
+    for (auto [a, b] : edges)
+      joined += nodes[a].kind == table.find("extra_work") && nodes[b].kind == table.find("kick2") &&
+                nodes[a].cell == nodes[b].cell;
+    EXPECT_EQ(joined, on ? 4u : 0u);
+    const auto missing = missing_dependencies(g, table);
+    EXPECT_TRUE(missing.empty()) << missing.size() << " missing, e.g. " << missing.front();
+  }
 }
 
 }  // namespace

@@ -15,6 +15,8 @@
 #include "stardag/gravity_solver.hpp"
 #include "stardag/halo.hpp"
 #include "stardag/hydro_solver.hpp"
+#include "stardag/integrator.hpp"
+#include "stardag/module.hpp"
 #include "stardag/snapshot.hpp"
 #include "stardag/tasks/messages.hpp"
 #include "stardag/tasks/task_graph.hpp"
@@ -86,7 +88,7 @@ class Simulation {
   const Snapshot& state() const { return state_; }
   const tasks::TaskGraph& graph() const { return *graph_; }
   const CellTree& cells() const { return cells_; }
-  const HydroSolver* hydro() const { return hydro_ ? &*hydro_ : nullptr; }
+  const HydroSolver* hydro() const { return hydro_; }
   // SPH neighbour work summed over all steps so far (this rank).
   const HydroCellWork& hydro_work() const { return hydro_work_; }
   // Core seconds spent in the SPH tasks, by kind (density, ghost, force, limiter; this rank).
@@ -160,31 +162,22 @@ class Simulation {
 
   // Work of one cell, run by its tasks.
   std::uint64_t drift_cell(int cell);
-  std::uint64_t gravity_cell(int cell);
-  std::uint64_t density_cell(int cell);
-  std::uint64_t ghost_cell(int cell);
-  std::uint64_t force_cell(int cell);
-  std::uint64_t limiter_cell(int cell);
   std::uint64_t kick2_cell(int cell);
   std::uint64_t statistics_cell(int cell);
   std::uint64_t time_step_cell(int cell);
   std::uint64_t kick1_cell(int cell);
-  bool apply_wake_ups(int cell);  // whether a woken particle's new step starts now
 
-  bool active(const ParticleStore& store, std::size_t i) const;
-  double step_middle_time(const ParticleStore& store, std::size_t i) const;
   double max_step_of(const ParticleStore& store, std::size_t i) const;
   // The potential energy a statistics row reports (exact sum or its continuation).
   double potential_energy_row(const StepReport& report);
   // The cell's work this step at nominal unit costs (domain.balance: work).
   double nominal_work(std::size_t cell);
-  // Gravity plus, for gas under SPH, the hydrodynamical acceleration.
-  std::array<double, 3> total_acceleration(const ParticleStore& store, std::size_t i) const;
-  // Kicks velocity (and, for gas under SPH, entropy) of particle i over dt.
-  void kick_particle(ParticleStore& store, std::size_t i, double dt) const;
 
+  const tasks::KindTable& kinds_;               // the step's kinds (every module's)
+  std::array<tasks::TaskKind, 4> sph_kinds_{};  // density, ghost, force, limiter
   Snapshot state_;
   Timeline timeline_;
+  Integrator integrator_;  // the leapfrog's clock and arithmetic (at now_)
   double max_step_;
   std::size_t cell_max_particles_;
   long long rebuild_interval_;
@@ -204,8 +197,14 @@ class Simulation {
   std::size_t copies_ = 0;
   std::array<bool, kNumSpecies> exchanged_{};  // species whose copies the halo holds
 
-  std::optional<GravitySolver> gravity_;
-  std::optional<HydroSolver> hydro_;
+  // The modules that are on, in registration order, and the module of each of the kinds
+  // table's modules (null: off). The engine still reaches two of them directly, through
+  // their solvers, for what the seam does not carry yet (docs/modules.md): the halo payloads,
+  // the rebuild's allowance for h, first guesses of h, nominal costs and the run summary.
+  std::vector<std::unique_ptr<Module>> modules_;
+  std::vector<Module*> module_of_table_;
+  GravitySolver* gravity_ = nullptr;
+  HydroSolver* hydro_ = nullptr;
   IntegerFrame frame_;
   CellTree cells_;
   int threads_;
@@ -232,8 +231,8 @@ class Simulation {
   std::array<double, 4> sph_task_seconds_{};
   // Per kind and cell, the task's seconds and the count it returned this step (each slot
   // written by one task).
-  std::array<std::vector<double>, tasks::kNumTaskKinds> cell_seconds_;
-  std::array<std::vector<double>, tasks::kNumTaskKinds> cell_counts_;
+  std::vector<std::vector<double>> cell_seconds_;
+  std::vector<std::vector<double>> cell_counts_;
   long long updates_ = 0;
   Tick now_ = 0;
   Tick drifted_to_ = 0;

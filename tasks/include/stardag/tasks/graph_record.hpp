@@ -34,7 +34,8 @@ struct GraphRecord {
 };
 
 // "kick 12", "density 3-7" (pair), "ghost_hub" (no cell).
-std::string default_node_name(TaskKind kind, std::int32_t cell, std::int32_t other_cell = -1);
+std::string default_node_name(std::string_view kind_name, std::int32_t cell,
+                              std::int32_t other_cell = -1);
 
 // Node ids in an order where every edge points forward (Kahn; among ready nodes the smallest
 // id first, so the order is deterministic). Throws std::invalid_argument on an edge to a

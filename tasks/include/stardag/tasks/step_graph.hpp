@@ -1,7 +1,8 @@
 #pragma once
 // The structure of a step's graph: which tasks exist for which cells and the edges between
-// them. The engine supplies the bodies; this file only knows the dependencies, as the
-// kinds table (task_kinds.hpp) declares them.
+// them, as the kinds table (task_kinds.hpp) declares them: the engine's step and every kind
+// of the modules that are on. The engine supplies the bodies; this file only knows the
+// dependencies.
 #include <functional>
 
 #include "stardag/tasks/task_graph.hpp"
@@ -20,26 +21,23 @@ struct PeerExchange {
 };
 
 struct StepGraphOptions {
-  bool gravity = false;
-  bool hydro = false;
+  // Per module of the kinds table (KindTable::modules()), whether it is on: only its kinds'
+  // tasks are in the graph. Empty: none is.
+  std::vector<char> modules_on;
   // Distributed runs: which cells are this rank's (empty: all); the others are copies, which
-  // get no tasks of their own but the gravity trees, and are refreshed by the exchanges.
+  // get only the tasks of kinds `on_copies`, and are refreshed by the exchanges.
   std::vector<char> local;
   std::vector<PeerExchange> peers;
 };
 
-// Per top-level cell c: drift(c) -> kick2(c) -> statistics(c) -> time_step(c) -> kick1(c).
-// With gravity: drift(c) -> gravity_tree(c) -> gravity_top -> gravity(c) -> kick2(c), the
-// top tree joining all cells (every walk may read every cell). With hydro: drift(c) ->
-// drifted -> density(c) -> ghost(c) -> ghosted -> force(c) -> kick2(c), and time_step(c) ->
-// time_stepped -> limiter(c) -> limited -> kick1(c); the hubs join all cells.
-// Per peer: send_positions after the drifts of its send cells, receive_positions ->
-// import_positions -> drifted (and the gravity trees of the copies); with hydro also
-// send_densities after their ghosts, receive_densities -> import_densities -> ghosted, and
-// send_bins after their time steps, receive_bins -> import_bins -> time_stepped. Receives
-// have no predecessors (posted as the step starts); the task bodies of import_* and of the
-// copies' gravity trees come from `make_body(kind, cell)` (import_*: cell = peer rank).
-void build_step_graph(TaskGraph& graph, int cells, const StepGraphOptions& options,
-                      const BodyFactory& make_body, const MessageFactory& make_message = nullptr);
+// The tasks of every kind in the graph (all but sort, which runs at rebuilds), in step order:
+// per cell (this rank's, and the copies for kinds on copies), per peer, or one; their bodies
+// from `make_body(kind, cell)` (per peer: cell = the peer's rank; one per step: cell = -1;
+// hubs have none), messages from `make_message(kind, peer)`. Then an edge for every ordering
+// the table declares, joined as KindSpec says. Receives have no predecessors: they are posted
+// as the step starts.
+void build_step_graph(TaskGraph& graph, int cells, const KindTable& kinds,
+                      const StepGraphOptions& options, const BodyFactory& make_body,
+                      const MessageFactory& make_message = nullptr);
 
 }  // namespace stardag::tasks

@@ -36,8 +36,9 @@ class TaskGraph {
   // for the trace. It may call `done` itself (e.g. nothing to send).
   using Start = std::function<std::uint64_t(Done done)>;
 
-  // Tasks record themselves in `profiler` while it records a step.
-  explicit TaskGraph(Profiler& profiler);
+  // Tasks record themselves in `profiler` while it records a step; nodes are named after
+  // their kinds in `kinds`.
+  explicit TaskGraph(Profiler& profiler, const KindTable& kinds = kind_table());
   ~TaskGraph();
   TaskGraph(const TaskGraph&) = delete;
   TaskGraph& operator=(const TaskGraph&) = delete;
@@ -70,6 +71,7 @@ class TaskGraph {
   void note_failure(std::exception_ptr failure);
 
   Profiler& profiler_;
+  const KindTable& kinds_;
   tbb::flow::graph graph_;
   tbb::flow::broadcast_node<tbb::flow::continue_msg> start_;
   std::deque<tbb::flow::continue_node<tbb::flow::continue_msg>> flow_nodes_;

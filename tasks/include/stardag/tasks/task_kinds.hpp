@@ -1,47 +1,24 @@
 #pragma once
-// The kinds of task a step's graph is made of, defined once: the graph builder, the profiler,
-// the log and the docs all read this table. Each kind declares the data it reads and writes
-// and over which cells, so a test can prove that the graph orders every producer before its
-// consumers (and every reader before a later writer).
+// The kinds of task a step's graph is made of, in one table: the graph builder, the profiler,
+// the log and the docs all read it. The engine's own kinds and the named points where the
+// physics modules attach theirs are listed once, in step order (step_graph.cpp); each module
+// declares its kinds, with the point they attach to, the kinds they follow and precede, and
+// the data they read and write over which cells, so a test can prove that the graph orders
+// every producer before its consumers (and every reader before a later writer) whatever
+// modules are on.
 #include <cstdint>
 #include <span>
+#include <string>
 #include <string_view>
+#include <vector>
 
 namespace stardag::tasks {
 
-enum class TaskKind : int {
-  sort,               // rebuild: Peano-Hilbert keys and sort (a graph of its own, run at rebuilds)
-  drift,              // positions of a cell to the current time, gas predictions
-  send_positions,     // message to a rank: drifted positions and gas predictions of its halo
-  receive_positions,  // message from a rank: the same for the copies of its cells held here
-  import_positions,   // the received positions into the copies; their gas boxes
-  drifted,            // hub: every cell has drifted
-  density,            // SPH density loop of the cell's active gas at the predicted h
-  ghost,              // smoothing-length iteration of what density left unconverged
-  send_densities,     // message to a rank: final densities of its halo
-  receive_densities,  // message from a rank: densities of the copies held here
-  import_densities,   // the received densities into the copies; their reach
-  ghosted,            // hub: every cell's densities are final
-  force,              // SPH accelerations and entropy rates of the cell's active gas
-  gravity_tree,       // the gravity trees of a cell's particles, with multipoles
-  gravity_top,        // the top tree above the cells' trees (joins them: a hub with work)
-  gravity,            // tree walk (or direct sum) for the cell's active particles
-  kick2,              // closing half kick of the cell's active particles
-  statistics,         // the cell's energies, momentum and mass at the synchronised time
-  time_step,          // new individual time steps of the cell's active particles
-  send_bins,          // message to a rank: new time bins of its halo
-  receive_bins,       // message from a rank: time bins of the copies held here
-  import_bins,        // the received bins into the copies, for the limiter
-  time_stepped,       // hub: every cell has its new time steps
-  limiter,            // time-bin limiter: which gas must take shorter steps than its neighbours'
-  limited,            // hub: every limiter has read the bins
-  kick1,              // opening half kick of the cell's active particles; limiter wake-ups
-  count_
-};
-inline constexpr int kNumTaskKinds = static_cast<int>(TaskKind::count_);
+// A kind of task: its position in the step's order (the index of its row in the table).
+enum class TaskKind : int {};
 
 // Data a task touches, as bits.
-enum DataItem : std::uint32_t {
+enum DataItem : std::uint64_t {
   kPositions = 1u << 0,
   kVelocities = 1u << 1,
   kAccelerations = 1u << 2,
@@ -62,24 +39,98 @@ enum DataItem : std::uint32_t {
   kPredictedEntropies = 1u << 17,  // gas entropies predicted to the current time
 };
 
-struct TaskKindInfo {
-  TaskKind kind;
-  std::string_view name;
-  std::string_view description;
-  int phase;                // order within a step: producers come in earlier phases
-  bool implicit;            // a hub with no work of its own
-  std::uint32_t reads;      // DataItem bits read from the task's own cell
-  std::uint32_t reads_all;  // DataItem bits read from every cell
-  std::uint32_t writes;     // DataItem bits, always of the task's own cell
+// What one task of a kind stands for.
+enum class Per {
+  cell,  // one task per top-level cell of this rank (and per copy, with on_copies)
+  hub,   // one node with no work that joins its predecessors to its successors
+  step,  // one task per step with work of its own
+  peer,  // one per rank this one exchanges halo data with (messages and their imports)
 };
 
-std::span<const TaskKindInfo> task_kinds();
-// Sends and receives: their events span a message's flight, not work of a thread.
-constexpr bool is_message(TaskKind kind) {
-  return kind == TaskKind::send_positions || kind == TaskKind::receive_positions ||
-         kind == TaskKind::send_densities || kind == TaskKind::receive_densities ||
-         kind == TaskKind::send_bins || kind == TaskKind::receive_bins;
-}
-const TaskKindInfo& task_kind_info(TaskKind kind);
+// A kind as its owner declares it. `after` and `before` name kinds (the engine's or any
+// module's) that tasks of this kind follow and precede. Between two kinds per cell the edge
+// joins the tasks of the same cell; between a kind per cell and one per hub or step it joins
+// every cell's task; a send per peer follows the tasks of the cells it carries, and the tasks
+// of the copies follow their import.
+struct KindSpec {
+  std::string name{};
+  std::string description{};
+  std::string point{};  // where a module's kind attaches (see step_points()); empty: the engine's
+  Per per = Per::cell;
+  bool on_copies = false;       // per cell: also for cells that copy other ranks' cells
+  bool message = false;         // per peer: an MPI message (a send or a receive)
+  std::uint64_t reads = 0;      // DataItem bits read from the task's own cell
+  std::uint64_t reads_all = 0;  // DataItem bits read from every cell
+  std::uint64_t writes = 0;     // DataItem bits, always of the task's own cell
+  std::vector<std::string> after{}, before{};
+  // domain.balance: work charges the particles the task returns at a nominal cost.
+  bool costs_particles = false;
+};
+
+// The kinds one module declares (the engine's module seam supplies them).
+struct ModuleKinds {
+  std::string module{};
+  std::vector<KindSpec> kinds{};
+};
+
+struct TaskKindInfo {
+  TaskKind kind{};
+  std::string name;
+  std::string description;
+  std::string point;  // the named point it attaches to; empty for the engine's own
+  int phase = 0;      // order within a step: producers come in earlier phases
+  Per per = Per::cell;
+  bool implicit = false;  // a hub with no work of its own
+  bool message = false;   // sends and receives: their events span a message's flight
+  bool on_copies = false;
+  bool costs_particles = false;
+  int module = -1;  // index of the declaring module in the table's list; -1: the engine
+  std::uint64_t reads = 0, reads_all = 0, writes = 0;
+};
+
+// The engine's own kinds, as the table numbers them.
+struct EngineKinds {
+  TaskKind sort{}, drift{}, send_positions{}, receive_positions{}, import_positions{}, kick2{},
+      statistics{}, time_step{}, kick1{};
+};
+
+class KindTable {
+ public:
+  // The engine's step with the modules' kinds placed at their points, in the order given
+  // (the registration order of the modules, then each module's order). Throws
+  // std::logic_error ("internal: ...") for a kind attached to an unknown point, a name given
+  // twice, a module listed twice, an unknown kind in `after` or `before`, or an ordering
+  // against the step's order.
+  explicit KindTable(std::span<const ModuleKinds> modules);
+
+  std::span<const TaskKindInfo> all() const { return kinds_; }
+  std::size_t size() const { return kinds_.size(); }
+  const TaskKindInfo& info(TaskKind kind) const { return kinds_[static_cast<std::size_t>(kind)]; }
+  // The kind of that name; std::logic_error when there is none.
+  TaskKind find(std::string_view name) const;
+  bool has(std::string_view name) const;
+  const EngineKinds& engine() const { return engine_; }
+  std::span<const std::string> modules() const { return modules_; }
+  // Pairs (before, after): tasks of `after` follow the tasks of `before` (see KindSpec).
+  std::span<const std::pair<TaskKind, TaskKind>> orderings() const { return orderings_; }
+
+ private:
+  std::vector<TaskKindInfo> kinds_;
+  std::vector<std::string> modules_;
+  std::vector<std::pair<TaskKind, TaskKind>> orderings_;
+  EngineKinds engine_;
+};
+
+// The named points of the step where modules attach kinds, in step order.
+std::span<const std::string_view> step_points();
+
+// The process-wide table (every module compiled in declares its kinds, whether a run turns it
+// on or not, so the table and the trace files' columns are the same for every run). Installed
+// once by the engine (install_kind_table) before any graph is built.
+void install_kind_table(const KindTable& table);
+const KindTable& kind_table();
+inline std::span<const TaskKindInfo> task_kinds() { return kind_table().all(); }
+inline const TaskKindInfo& task_kind_info(TaskKind kind) { return kind_table().info(kind); }
+inline bool is_message(TaskKind kind) { return task_kind_info(kind).message; }
 
 }  // namespace stardag::tasks

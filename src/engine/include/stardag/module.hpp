@@ -1,0 +1,82 @@
+#pragma once
+// The seam through which a physics family joins the step (gravity and SPH now; cosmology's
+// mesh, cooling, star formation, winds and enrichment next). A module is one class behind this
+// interface plus its task kinds (tasks::ModuleKinds: where they attach in the step, what they
+// read and write) and one line in src/modules/registry.cpp; see docs/modules.md.
+//
+// The engine calls a module at fixed places: outside the graph (where collectives are
+// allowed) after each rebuild and before each step's graph runs; inside its own tasks of a
+// cell (the drift, the statistics, the time steps, the opening kicks), where the module may
+// touch only that cell's particles; and for the bodies of the module's own kinds.
+#include <cstdint>
+#include <limits>
+#include <string_view>
+#include <vector>
+
+#include "stardag/cells.hpp"
+#include "stardag/diagnostics.hpp"
+#include "stardag/integrator.hpp"
+#include "stardag/particles.hpp"
+#include "stardag/tasks/task_graph.hpp"
+#include "stardag/timeline.hpp"
+
+namespace stardag {
+
+// The engine's state a module reads (and, for its own cell's particles, writes). The references
+// stay valid for the run; what they refer to changes at rebuilds and steps.
+struct ModuleContext {
+  Particles& particles;  // this rank's particles and the copies of others', sorted into cells
+  const CellTree& cells;
+  const Integrator& integrator;  // now, which particles are active, predictions, kicks
+  const Timeline& timeline;
+  const std::vector<Tick>& cell_next_tick;    // per top-level cell: the next tick a step ends
+  const long long& steps;                     // steps completed (0 during the first)
+  const std::array<double, 3>& periodic_box;  // zero for open boundaries
+};
+
+// What a rebuild made: the new cells and which of them are this rank's.
+struct RebuildInfo {
+  const CellTree& cells;
+  const IntegerFrame& frame;
+  const std::vector<char>& local;  // per top-level cell: this rank's (1) or a copy (0)
+  int ranks = 1;
+};
+
+class Module {
+ public:
+  virtual ~Module() = default;
+  // Its name in the kinds table (ModuleKinds::module) and in messages.
+  virtual std::string_view name() const = 0;
+
+  // Outside the graph (collectives allowed).
+  virtual void on_rebuild(const RebuildInfo& rebuild) = 0;
+  virtual void begin_step(Tick /*now*/) {}
+
+  // The body of a task of one of the module's kinds: `cell` is the top-level cell (per cell),
+  // the peer's rank (per peer) or -1 (one per step). Null for a kind whose body the engine
+  // supplies (the imports of the halo exchange).
+  virtual tasks::TaskGraph::Body make_body(tasks::TaskKind kind, std::string_view kind_name,
+                                           int cell) = 0;
+
+  // Inside the engine's tasks of one cell.
+  // drift(cell), after its particles drifted by `dt` (0 at the first step): the particles the
+  // module touched (for the nominal work).
+  virtual std::uint64_t after_drift(int /*cell*/, double /*dt*/) { return 0; }
+  // statistics(cell): the module's figures of the cell's particles.
+  virtual void add_statistics(int /*cell*/, Totals& /*totals*/) {}
+  // time_step(cell): the longest step the module allows particle i (active, of this cell).
+  virtual double max_step(const ParticleStore& /*store*/, std::size_t /*i*/) const {
+    return std::numeric_limits<double>::infinity();
+  }
+  // time_step(cell), after the new steps (also in a cell where none ended).
+  virtual void after_time_steps(int /*cell*/) {}
+  // kick1(cell), before the opening kicks: steps the module shortened (the limiter's
+  // wake-ups). `changed`: some particle's bin or step start changed; returns whether some
+  // particle's step now starts now (it then needs its opening kick).
+  virtual bool before_opening_kicks(int /*cell*/, bool& changed) {
+    changed = false;
+    return false;
+  }
+};
+
+}  // namespace stardag
