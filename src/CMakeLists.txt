@@ -12,6 +12,7 @@ add_library(stardag_core
   core/peano_hilbert.cpp
   core/cells.cpp
   core/timeline.cpp
+  core/birth_ids.cpp
 )
 target_include_directories(stardag_core PUBLIC ${CMAKE_CURRENT_SOURCE_DIR}/core/include)
 target_link_libraries(stardag_core PUBLIC yaml-cpp fmt::fmt TBB::tbb PRIVATE stardag_warnings)

@@ -15,6 +15,7 @@
 #include <limits>
 #include <optional>
 
+#include "stardag/birth_ids.hpp"
 #include "stardag/counter_random.hpp"
 #include "stardag/error.hpp"
 #include "stardag/ics.hpp"
@@ -353,6 +354,18 @@ void check_ids_unique_over_ranks(const Snapshot& snapshot, const std::string& so
         source, smallest);
 }
 
+// True when a module that is on may spawn particles during the run; then the ICs' IDs must
+// leave room for the children's (stardag/birth_ids.hpp). No module spawns yet: the module
+// seam answers this from the modules that are on.
+bool births_possible(const Config& /*config*/) { return false; }
+
+// The largest particle ID over every rank's share. Collective.
+std::uint64_t largest_id_over_ranks(const Particles& particles) {
+  std::uint64_t mine = largest_id(particles), largest = 0;
+  MPI_Allreduce(&mine, &largest, 1, MPI_UINT64_T, MPI_MAX, MPI_COMM_WORLD);
+  return largest;
+}
+
 // The line a run stopped by a signal ends with: where it stopped and what it kept.
 std::string stop_message(int signal, const StepReport& report, std::size_t later_snapshots,
                          const std::filesystem::path& directory, bool statistics, double end) {
@@ -390,6 +403,10 @@ Snapshot load_initial_conditions(Config& config, io::Share share) {
   }
   io::check_particles(snapshot, source);
   check_ids_unique_over_ranks(snapshot, from_file ? "file " + source : source);
+  // Every rank fails alike, naming the largest ID, whatever the shares.
+  if (births_possible(config))
+    check_ids_leave_room_for_births(largest_id_over_ranks(snapshot.particles),
+                                    from_file ? "file " + source : source);
   unsigned long long mine = snapshot.particles.total(), all = 0;
   MPI_Allreduce(&mine, &all, 1, MPI_UNSIGNED_LONG_LONG, MPI_SUM, MPI_COMM_WORLD);
   if (all == 0) fail("{}: the initial conditions hold no particles", source);

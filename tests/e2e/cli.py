@@ -10,7 +10,7 @@ import h5py
 import numpy as np
 import yaml
 
-from harness import SOURCE, check, cleanup, run, workdir, write
+from harness import SOURCE, check, cleanup, gadget_from_hdf5, make_ic, run, workdir, write
 
 SMALL = {  # parameters that keep each problem to a few thousand particles
     "uniform": ["n=8"],
@@ -149,6 +149,33 @@ output: {directory: out, times: [0.05]}
     check(code == 0, f"--set output.times=[]: {err}")
     check(times_of("ends") == [0.0, 0.1], f"--set output.times=[]: times {times_of('ends')}")
     print("ok: output.times=null and =[] take back the file's list")
+
+
+def case_ids_beyond_birth_range(cwd):
+    """IDs from 2^40 (the first that children of a run with births take, stardag/birth_ids.hpp)
+    up to 2^64 - 1 are refused only when a module that spawns is on: with none (there is none
+    yet) they run, in HDF5 and in Gadget binary with 64-bit IDs, and come out unchanged."""
+    ic = make_ic(cwd, "uniform", "ic.hdf5", "n=4")
+    with h5py.File(ic, "r+") as f:
+        count = f["PartType0/ParticleIDs"].shape[0]
+        ids = np.arange(2**40, 2**40 + count, dtype=np.uint64)
+        ids[-1] = np.uint64(2**64 - 1)
+        del f["PartType0/ParticleIDs"]
+        f["PartType0/ParticleIDs"] = ids
+    gadget_from_hdf5(ic, Path(cwd, "ic.gadget"), "--ids", "64")
+    for name in ("ic.hdf5", "ic.gadget"):
+        cfg = write(Path(cwd) / "run.yaml", f"""ics: {{file: {name}}}
+time: {{end: 0.1}}
+gravity: {{enabled: false}}
+hydro: {{enabled: false}}
+output: {{directory: out_{name.replace('.', '_')}}}
+""")
+        code, _, err = run(["run", cfg, "--threads", "1"], cwd, timeout=60)
+        check(code == 0, f"{name}: IDs beyond 2^40 refused without births: {err}")
+        with h5py.File(Path(cwd) / f"out_{name.replace('.', '_')}" / "snapshot_0001.hdf5") as f:
+            out = f["PartType0/ParticleIDs"][...].astype(np.uint64)
+        check(np.array_equal(np.sort(out), np.sort(ids)), f"{name}: IDs changed: {out[:4]}...")
+    print("ok: IDs 2^40 ... 2^64 - 1 run without births and come out unchanged")
 
 
 if __name__ == "__main__":
