@@ -217,9 +217,11 @@ void Simulation::make_peers(const HaloPlan& plan) {
       for (int c : peer.receive_cells)
         receiving[s] += cells_.cells[cells_.top_level[c]].count(static_cast<Species>(s));
     }
-    for (int phase = 0; phase < 3; ++phase) {
-      peer.outbox[phase].assign(payload_size(phase, sending), 0.0);
-      peer.inbox[phase].assign(payload_size(phase, receiving), 0.0);
+    peer.outbox.resize(halo_phases_.size());
+    peer.inbox.resize(halo_phases_.size());
+    for (std::size_t phase = 0; phase < halo_phases_.size(); ++phase) {
+      peer.outbox[phase].assign(payload_size(static_cast<int>(phase), sending), 0.0);
+      peer.inbox[phase].assign(payload_size(static_cast<int>(phase), receiving), 0.0);
     }
     peers_.push_back(std::move(peer));
   }

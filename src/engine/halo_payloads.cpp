@@ -3,6 +3,7 @@
 #include <mpi.h>
 
 #include <algorithm>
+#include <bit>
 
 #include "simulation_detail.hpp"
 #include "stardag/error.hpp"
@@ -21,32 +22,77 @@ Simulation::Peer& Simulation::peer_of(int rank) {
   fail("internal: no halo exchange with rank {}", rank);
 }
 
-// Values per particle of each phase: positions (coordinates, mass; gas under SPH also the
-// predicted velocity, bin and step start), densities (rho, h, grad-h factor,
-// div v, |curl v|, predicted entropy), bins (bin, step start, tick of the last wake-up).
+int Simulation::halo_phase(std::string_view name) const {
+  for (std::size_t p = 0; p < halo_phases_.size(); ++p)
+    if (halo_phases_[p] == name) return static_cast<int>(p);
+  fail("internal: no halo exchange named {}", name);
+}
+
+// What exchange `phase` carries of species s, per particle in order: for the positions the
+// coordinates and masses, then every module's columns (halo_columns), in registration order.
+std::vector<HaloColumn> Simulation::halo_columns(int phase, Species s) {
+  std::vector<HaloColumn> columns;
+  const std::string& name = halo_phases_[static_cast<std::size_t>(phase)];
+  ParticleStore& store = state_.particles[s];
+  if (phase == 0) {
+    columns.push_back({.reals = store.real(Field::coordinates), .components = 3});
+    columns.push_back({.reals = store.real(Field::masses)});
+  }
+  for (const auto& module : modules_) module->halo_columns(name, s, columns);
+  return columns;
+}
+
 std::size_t Simulation::payload_size(int phase,
-                                     const std::array<std::size_t, kNumSpecies>& counts) const {
+                                     const std::array<std::size_t, kNumSpecies>& counts) {
   std::size_t values = 0;
   for (Species s : kAllSpecies) {
     const int k = static_cast<int>(s);
     if (!exchanged_[k]) continue;
-    const bool sph = hydro_ && s == Species::gas;
-    const std::size_t per = phase == 0 ? (sph ? 9 : 4) : (sph ? (phase == 1 ? 6 : 3) : 0);
+    std::size_t per = 0;
+    for (const HaloColumn& column : halo_columns(phase, s))
+      per += static_cast<std::size_t>(column.components);
     values += per * counts[k];
   }
   return values;
 }
 
+namespace {
+
+void pack_particle(const std::vector<HaloColumn>& columns, std::size_t i, double*& out) {
+  for (const HaloColumn& column : columns) {
+    const auto c = static_cast<std::size_t>(column.components);
+    for (std::size_t q = 0; q < c; ++q)
+      *out++ = column.reals.empty() ? std::bit_cast<double>(column.integers[c * i + q])
+                                    : column.reals[c * i + q];
+  }
+}
+
+void unpack_particle(const std::vector<HaloColumn>& columns, std::size_t i, const double*& in) {
+  for (const HaloColumn& column : columns) {
+    const auto c = static_cast<std::size_t>(column.components);
+    for (std::size_t q = 0; q < c; ++q) {
+      if (column.reals.empty())
+        column.integers[c * i + q] = std::bit_cast<std::int64_t>(*in++);
+      else
+        column.reals[c * i + q] = *in++;
+    }
+  }
+}
+
+}  // namespace
+
 void Simulation::pack(Peer& peer, int phase) {
   double* out = peer.outbox[phase].data();
-  HydroSolver* hydro = hydro_;
   for (Species s : kAllSpecies) {
     const int k = static_cast<int>(s);
     if (!exchanged_[k]) continue;
-    const bool sph = hydro && s == Species::gas;
-    if (phase > 0 && !sph) continue;
+    const std::vector<HaloColumn> columns = halo_columns(phase, s);
+    if (columns.empty()) continue;
     const ParticleStore& store = state_.particles[s];
-    if (s == Species::dark_matter && !peer.pseudo.empty()) {  // positions only
+    if (phase == 0 && s == Species::dark_matter && !peer.pseudo.empty()) {
+      // Gravity's summaries: the particles that go whole, and the pseudo-particles of the
+      // cells that go summarised, each a position and a mass.
+      if (columns.size() != 2) fail("internal: dark matter with pseudo-particles carries more");
       for (const std::int64_t what : peer.dark_matter_order) {
         std::array<double, 3> x;
         double m;
@@ -64,29 +110,7 @@ void Simulation::pack(Peer& peer, int phase) {
       }
       continue;
     }
-    for (const std::size_t i : peer.send_particles[k]) {
-      {
-        if (phase == 0) {
-          for (int q = 0; q < 3; ++q) *out++ = store.real(Field::coordinates)[3 * i + q];
-          *out++ = store.real(Field::masses)[i];
-          if (!sph) continue;
-          for (int q = 0; q < 3; ++q) *out++ = hydro->predicted_velocities()[3 * i + q];
-          *out++ = std::bit_cast<double>(store.integer(Field::time_bin)[i]);
-          *out++ = std::bit_cast<double>(store.integer(Field::step_begin)[i]);
-        } else if (phase == 1) {
-          *out++ = store.real(Field::density)[i];
-          *out++ = store.real(Field::smoothing_length)[i];
-          *out++ = store.real(Field::grad_h_factor)[i];
-          *out++ = store.real(Field::velocity_divergence)[i];
-          *out++ = store.real(Field::velocity_curl)[i];
-          *out++ = hydro->predicted_entropies()[i];
-        } else {
-          *out++ = std::bit_cast<double>(store.integer(Field::time_bin)[i]);
-          *out++ = std::bit_cast<double>(store.integer(Field::step_begin)[i]);
-          *out++ = std::bit_cast<double>(store.integer(Field::woken_at)[i]);
-        }
-      }
-    }
+    for (const std::size_t i : peer.send_particles[k]) pack_particle(columns, i, out);
   }
   if (out != peer.outbox[phase].data() + peer.outbox[phase].size())
     fail("internal: halo message {} to rank {} packed {} values for {}", phase, peer.rank,
@@ -95,55 +119,28 @@ void Simulation::pack(Peer& peer, int phase) {
 
 std::uint64_t Simulation::unpack(Peer& peer, int phase) {
   const double* in = peer.inbox[phase].data();
-  HydroSolver* hydro = hydro_;
+  const std::string& name = halo_phases_[static_cast<std::size_t>(phase)];
   std::uint64_t n = 0;
   for (Species s : kAllSpecies) {
     const int k = static_cast<int>(s);
     if (!exchanged_[k]) continue;
-    const bool sph = hydro && s == Species::gas;
-    if (phase > 0 && !sph) continue;
-    ParticleStore& store = state_.particles[s];
+    const std::vector<HaloColumn> columns = halo_columns(phase, s);
+    if (columns.empty()) continue;
     for (int c : peer.receive_cells) {
       const Cell& cell = cells_.cells[cells_.top_level[c]];
-      for (std::size_t i = cell.begin[k]; i < cell.end[k]; ++i, ++n) {
-        if (phase == 0) {
-          for (int q = 0; q < 3; ++q) store.real(Field::coordinates)[3 * i + q] = *in++;
-          store.real(Field::masses)[i] = *in++;
-          if (!sph) continue;
-          for (int q = 0; q < 3; ++q) hydro->predicted_velocities()[3 * i + q] = *in++;
-          store.integer(Field::time_bin)[i] = std::bit_cast<std::int64_t>(*in++);
-          store.integer(Field::step_begin)[i] = std::bit_cast<std::int64_t>(*in++);
-        } else if (phase == 1) {
-          store.real(Field::density)[i] = *in++;
-          store.real(Field::smoothing_length)[i] = *in++;
-          store.real(Field::grad_h_factor)[i] = *in++;
-          store.real(Field::velocity_divergence)[i] = *in++;
-          store.real(Field::velocity_curl)[i] = *in++;
-          hydro->predicted_entropies()[i] = *in++;
-        } else {
-          store.integer(Field::time_bin)[i] = std::bit_cast<std::int64_t>(*in++);
-          store.integer(Field::step_begin)[i] = std::bit_cast<std::int64_t>(*in++);
-          store.integer(Field::woken_at)[i] = std::bit_cast<std::int64_t>(*in++);
-        }
-      }
-      if (!sph) continue;
-      if (phase == 0)
-        hydro->import_cell(c, store);
-      else if (phase == 1)
-        hydro->import_densities(c, store);
-      else
-        hydro->note_bins(c, store);
+      for (std::size_t i = cell.begin[k]; i < cell.end[k]; ++i, ++n)
+        unpack_particle(columns, i, in);
+      for (const auto& module : modules_) module->after_import(name, s, c);
     }
   }
   return n;
 }
 
 tasks::TaskGraph::Start Simulation::make_message(tasks::TaskKind kind, int rank) {
-  // The phase by the kind's name: send_/receive_ positions, densities or bins.
+  // The phase by the kind's name: send_X or receive_X of exchange X.
   const std::string& name = kinds_.info(kind).name;
   const bool send = name.starts_with("send_");
-  const std::string_view what = std::string_view(name).substr(name.find('_') + 1);
-  const int phase = what == "positions" ? 0 : what == "densities" ? 1 : 2;
+  const int phase = halo_phase(std::string_view(name).substr(name.find('_') + 1));
   constexpr int kTag = 7100;  // + phase
   return [this, rank, phase, send](std::function<void()> done) {
     Peer& peer = peer_of(rank);

@@ -63,6 +63,11 @@ Simulation::Simulation(const Config& config, Snapshot initial, int threads)
     if (auto* g = dynamic_cast<GravityModule*>(modules_.back().get())) gravity_ = &g->solver();
     if (auto* h = dynamic_cast<HydroModule*>(modules_.back().get())) hydro_ = &h->solver();
   }
+  for (const tasks::TaskKindInfo& info : kinds_.all()) {
+    const bool on = info.module < 0 || module_of_table_[static_cast<std::size_t>(info.module)];
+    if (on && info.per == tasks::Per::peer && info.name.starts_with("import_"))
+      halo_phases_.push_back(info.name.substr(7));
+  }
   if (timeline_.bin_for(max_step_) < 0)
     config.fail_value("time.max_step", "is shorter than one tick of the timeline");
   cell_seconds_.resize(kinds_.size());

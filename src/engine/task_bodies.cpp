@@ -40,11 +40,12 @@ tasks::TaskGraph::Body Simulation::make_body(tasks::TaskKind kind, int cell) {
   if (kind == engine.time_step)
     return timed(kind, cell, [this, cell] { return time_step_cell(cell); });
   if (kind == engine.kick1) return timed(kind, cell, [this, cell] { return kick1_cell(cell); });
-  if (kind == engine.import_positions) return [this, cell] { return unpack(peer_of(cell), 0); };
   const tasks::TaskKindInfo& info = kinds_.info(kind);
-  // The halo's imports are the engine's (the payloads: halo_payloads.cpp).
-  if (info.name == "import_densities") return [this, cell] { return unpack(peer_of(cell), 1); };
-  if (info.name == "import_bins") return [this, cell] { return unpack(peer_of(cell), 2); };
+  // The halo's imports are the engine's, with the columns the modules name (halo_payloads.cpp).
+  if (info.per == tasks::Per::peer && info.name.starts_with("import_")) {
+    const int phase = halo_phase(std::string_view(info.name).substr(7));
+    return [this, cell, phase] { return unpack(peer_of(cell), phase); };
+  }
   Module* module =
       info.module >= 0 ? module_of_table_[static_cast<std::size_t>(info.module)] : nullptr;
   if (!module) return nullptr;

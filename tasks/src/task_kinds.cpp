@@ -138,6 +138,7 @@ KindTable::KindTable(std::span<const ModuleKinds> modules) {
     info.reads = spec->reads;
     info.reads_all = spec->reads_all;
     info.writes = spec->writes;
+    info.max_writes_all = spec->max_writes_all;
     if (info.message && info.per != Per::peer)
       internal("message kind " + info.name + " not per peer");
     kinds_.push_back(std::move(info));

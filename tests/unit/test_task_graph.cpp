@@ -55,11 +55,15 @@ std::vector<std::string> missing_dependencies(const TaskGraph& g,
       const TaskKindInfo& kb = table.info(nodes[b].kind);
       if (ka.phase >= kb.phase) continue;
       const bool same_cell = nodes[a].cell == nodes[b].cell;
-      const std::uint32_t b_reads_of_a = kb.reads_all | (same_cell ? kb.reads : 0u);
-      const std::uint32_t a_reads_of_b = ka.reads_all | (same_cell ? ka.reads : 0u);
-      const bool raw = ka.writes & b_reads_of_a;
-      const bool waw = same_cell && (ka.writes & kb.writes);
-      const bool war = a_reads_of_b & kb.writes;
+      const std::uint64_t b_reads_of_a = kb.reads_all | (same_cell ? kb.reads : 0u);
+      const std::uint64_t a_reads_of_b = ka.reads_all | (same_cell ? ka.reads : 0u);
+      // An atomic maximum into every cell conflicts with every other kind's access anywhere.
+      const std::uint64_t a_writes_of_b = (same_cell ? ka.writes : 0u) | ka.max_writes_all;
+      const std::uint64_t b_writes_of_a = (same_cell ? kb.writes : 0u) | kb.max_writes_all;
+      const bool raw =
+          (ka.writes & b_reads_of_a) || (ka.max_writes_all & (kb.reads | kb.reads_all));
+      const bool waw = a_writes_of_b & (kb.writes | kb.max_writes_all);
+      const bool war = (a_reads_of_b & kb.writes) || ((ka.reads | ka.reads_all) & b_writes_of_a);
       if ((raw || waw || war) && !reach[a][b])
         missing.push_back(std::string(ka.name) + "(" + std::to_string(nodes[a].cell) + ") -> " +
                           std::string(kb.name) + "(" + std::to_string(nodes[b].cell) + ")");

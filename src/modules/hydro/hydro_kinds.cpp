@@ -69,6 +69,7 @@ ModuleKinds hydro_kinds() {
        .reads = kTimeBins,
        .reads_all = kNeighbourGas | kDensities | kPredictedEntropies | kCellReach | kStartBins,
        .writes = kHydroForces,
+       .max_writes_all = kSleeperSignals,  // signal wake-ups of sleeping neighbours
        .after = {"ghosted"},
        .before = {"kick2"},  // kick2 uses the SPH accelerations and entropy rates
        .costs_particles = true});
@@ -95,9 +96,9 @@ ModuleKinds hydro_kinds() {
                   .description = "time-bin limiter: gas whose bin exceeds its neighbours' smallest "
                                  "by more than hydro.max_bin_difference gets a shorter step "
                                  "(sleeping particles are woken)",
-                  .reads = kTimeBins | kHydroForces,
+                  .reads = kTimeBins | kHydroForces | kSleeperSignals,
                   .reads_all = kPositions | kDensities | kTimeBins | kCellBoxes | kCellReach,
-                  .writes = kWakeUps,
+                  .writes = kWakeUps | kSleeperSignals,
                   .after = {"time_stepped"},
                   .costs_particles = true});
   // kick1 changes bins other limiters read; the bins sends pack before.

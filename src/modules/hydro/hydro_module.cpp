@@ -127,4 +127,34 @@ bool HydroModule::before_opening_kicks(int cell, bool& changed) {
   return starts_now;
 }
 
+// The copies' SPH data, phase by phase: what the neighbour loops of this rank read of them.
+void HydroModule::halo_columns(std::string_view phase, Species s,
+                               std::vector<HaloColumn>& columns) {
+  if (s != Species::gas) return;
+  ParticleStore& g = gas();
+  if (phase == "positions") {
+    columns.push_back({.reals = solver_.predicted_velocities(), .components = 3});
+    columns.push_back({.integers = g.integer(Field::time_bin)});
+    columns.push_back({.integers = g.integer(Field::step_begin)});
+  } else if (phase == "densities") {
+    for (const Field f : {Field::density, Field::smoothing_length, Field::grad_h_factor,
+                          Field::velocity_divergence, Field::velocity_curl})
+      columns.push_back({.reals = g.real(f)});
+    columns.push_back({.reals = solver_.predicted_entropies()});
+  } else if (phase == "bins") {
+    for (const Field f : {Field::time_bin, Field::step_begin, Field::woken_at})
+      columns.push_back({.integers = g.integer(f)});
+  }
+}
+
+void HydroModule::after_import(std::string_view phase, Species s, int cell) {
+  if (s != Species::gas) return;
+  if (phase == "positions")
+    solver_.import_cell(cell, gas());  // the copies' chunks, boxes and start bins
+  else if (phase == "densities")
+    solver_.import_densities(cell, gas());  // their reach
+  else if (phase == "bins")
+    solver_.note_bins(cell, gas());  // for the limiters here
+}
+
 }  // namespace stardag

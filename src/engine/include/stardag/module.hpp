@@ -10,6 +10,7 @@
 // touch only that cell's particles; and for the bodies of the module's own kinds.
 #include <cstdint>
 #include <limits>
+#include <span>
 #include <string_view>
 #include <vector>
 
@@ -42,6 +43,14 @@ struct RebuildInfo {
   int ranks = 1;
 };
 
+// One column of what a halo exchange carries per particle: `components` values per particle,
+// from a real column or bit-cast from an integer one (exactly one of the two is set).
+struct HaloColumn {
+  std::span<double> reals{};
+  std::span<std::int64_t> integers{};
+  int components = 1;
+};
+
 class Module {
  public:
   virtual ~Module() = default;
@@ -57,6 +66,15 @@ class Module {
   // supplies (the imports of the halo exchange).
   virtual tasks::TaskGraph::Body make_body(tasks::TaskKind kind, std::string_view kind_name,
                                            int cell) = 0;
+
+  // The halo exchange named `phase` ("positions", sent after the drifts, or the name X of one
+  // of the module's send_X / receive_X / import_X kinds): the columns of species s its copies
+  // need, after the engine's (the positions' coordinates and masses) and earlier modules'.
+  // Asked when the buffers are sized (after a rebuild) and at every pack and unpack.
+  virtual void halo_columns(std::string_view /*phase*/, Species /*s*/,
+                            std::vector<HaloColumn>& /*columns*/) {}
+  // After that exchange wrote the copies of species s in the top-level cell `cell`.
+  virtual void after_import(std::string_view /*phase*/, Species /*s*/, int /*cell*/) {}
 
   // Inside the engine's tasks of one cell.
   // drift(cell), after its particles drifted by `dt` (0 at the first step): the particles the

@@ -119,7 +119,7 @@ class Simulation {
     // and the order of its dark-matter copies (index >= 0 or pseudo-particle -1 - p).
     std::vector<PseudoParticle> pseudo;
     std::vector<std::int64_t> dark_matter_order;
-    std::array<std::vector<double>, 3> outbox, inbox;
+    std::vector<std::vector<double>> outbox, inbox;  // per exchange (halo_phases_)
   };
 
   // `rekey`: the particles' order keys are made afresh from their positions (see
@@ -153,8 +153,10 @@ class Simulation {
   tasks::TaskGraph::Start make_message(tasks::TaskKind kind, int peer);
   template <typename Fn>
   tasks::TaskGraph::Body timed(tasks::TaskKind kind, int cell, Fn&& body);
-  // Message payloads: what phase `phase` carries of one particle, packed or unpacked.
-  std::size_t payload_size(int phase, const std::array<std::size_t, kNumSpecies>& counts) const;
+  // Message payloads: what exchange `phase` carries of one particle, packed or unpacked.
+  std::vector<HaloColumn> halo_columns(int phase, Species s);
+  std::size_t payload_size(int phase, const std::array<std::size_t, kNumSpecies>& counts);
+  int halo_phase(std::string_view name) const;
   static constexpr std::size_t kPlanCell = 128;  // particles per cell of the halo plan
   void pack(Peer& peer, int phase);
   std::uint64_t unpack(Peer& peer, int phase);
@@ -223,6 +225,9 @@ class Simulation {
   std::vector<double> planned_h_max_;  // the cell's largest h when the halo was planned
   std::vector<double> cell_cost_;      // task seconds (or nominal work) since the rebuild
   std::vector<Peer> peers_;
+  // The halo exchanges, by name: "positions", then those of the modules that are on (the X of
+  // their import_X kinds, in step order); an exchange's index is its message tag's offset.
+  std::vector<std::string> halo_phases_;
   std::unique_ptr<tasks::MessageThread> messages_;
 
   HydroCellWork hydro_work_;

@@ -37,6 +37,7 @@ enum DataItem : std::uint64_t {
   kWakeUps = 1u << 15,             // the bins the limiter imposes on a cell's gas
   kInternalEnergy = 1u << 16,
   kPredictedEntropies = 1u << 17,  // gas entropies predicted to the current time
+  kSleeperSignals = 1u << 18,      // largest signal velocity an active neighbour sent a sleeper
 };
 
 // What one task of a kind stands for.
@@ -62,6 +63,9 @@ struct KindSpec {
   std::uint64_t reads = 0;      // DataItem bits read from the task's own cell
   std::uint64_t reads_all = 0;  // DataItem bits read from every cell
   std::uint64_t writes = 0;     // DataItem bits, always of the task's own cell
+  // DataItem bits the kind raises in any cell by an atomic maximum: order-independent, so
+  // tasks of the kind may run at once, but ordered against every other reader and writer.
+  std::uint64_t max_writes_all = 0;
   std::vector<std::string> after{}, before{};
   // domain.balance: work charges the particles the task returns at a nominal cost.
   bool costs_particles = false;
@@ -85,7 +89,7 @@ struct TaskKindInfo {
   bool on_copies = false;
   bool costs_particles = false;
   int module = -1;  // index of the declaring module in the table's list; -1: the engine
-  std::uint64_t reads = 0, reads_all = 0, writes = 0;
+  std::uint64_t reads = 0, reads_all = 0, writes = 0, max_writes_all = 0;
 };
 
 // The engine's own kinds, as the table numbers them.

@@ -28,6 +28,8 @@ class HydroModule final : public Module {
   double max_step(const ParticleStore& store, std::size_t i) const override;
   void after_time_steps(int cell) override;
   bool before_opening_kicks(int cell, bool& changed) override;
+  void halo_columns(std::string_view phase, Species s, std::vector<HaloColumn>& columns) override;
+  void after_import(std::string_view phase, Species s, int cell) override;
 
  private:
   ParticleStore& gas() { return context_.particles[Species::gas]; }
