@@ -88,6 +88,8 @@ stardag_e2e_test(cli.ic_and_run_every_problem cli.py every_problem)
 stardag_e2e_test(cli.outputs_and_statistics cli.py outputs_and_statistics)
 stardag_e2e_test(cli.output_times_cleared cli.py output_times_cleared)
 stardag_e2e_test(io.round_trip_formats round_trip.py)
+# 10,000 output times: /Parameters/output.times too long for an attribute.
+stardag_e2e_test(io.long_parameters long_parameters.py)
 foreach(case IN ITEMS open_box_yt periodic_wrap)
   stardag_e2e_test(io.snapshot_box_${case} snapshot_box.py ${case})
 endforeach()

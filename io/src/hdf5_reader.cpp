@@ -324,18 +324,28 @@ std::optional<std::string> multi_file_stem(const std::string& path) {
   return std::nullopt;  // open_file reports the missing file
 }
 
+// A value recorded in a stardag snapshot's /Parameters: a string attribute, or a string
+// dataset of that name for a value too long for an attribute (the snapshot writer's two
+// forms); nothing if the file does not record the key.
+std::optional<std::string> written_parameter(hid_t file, const std::string& key) {
+  if (!h5::link_exists(file, "Parameters")) return std::nullopt;
+  Handle group = h5::open_group(file, "Parameters");
+  if (h5::attribute_exists(group, key)) return h5::read_attribute_string(group, key);
+  if (h5::link_exists(group, key)) return h5::read_dataset_string(group, key);
+  return std::nullopt;
+}
+
 // A stardag snapshot records in /Parameters whether its run was periodic: one of an open
 // run has a BoxSize (the box it was set up in) that must not make its restart periodic.
 std::optional<bool> written_periodic(const std::string& name) {
   Handle file = open_file(name);
   try {
-    if (!h5::link_exists(file, "Parameters")) return std::nullopt;
-    Handle group = h5::open_group(file, "Parameters");
-    if (!h5::attribute_exists(group, "ics.periodic")) return std::nullopt;
-    const std::string value = h5::read_attribute_string(group, "ics.periodic");
+    const std::optional<std::string> written = written_parameter(file, "ics.periodic");
+    if (!written) return std::nullopt;
+    const std::string& value = *written;
     if (value == "true") return true;
     if (value == "false") return false;
-    fail("attribute Parameters/ics.periodic = '{}' is neither true nor false", value);
+    fail("Parameters/ics.periodic = '{}' is neither true nor false", value);
   } catch (const Error& e) {
     fail("file {}: {}", name, e.what());
   }
@@ -346,14 +356,13 @@ std::optional<bool> written_periodic(const std::string& name) {
 double written_symmetry_breaking(const std::string& name) {
   Handle file = open_file(name);
   try {
-    if (!h5::link_exists(file, "Parameters")) return 0.0;
-    Handle group = h5::open_group(file, "Parameters");
-    if (!h5::attribute_exists(group, "ics.symmetry_breaking")) return 0.0;
-    const std::string value = h5::read_attribute_string(group, "ics.symmetry_breaking");
+    const std::optional<std::string> written = written_parameter(file, "ics.symmetry_breaking");
+    if (!written) return 0.0;
+    const std::string& value = *written;
     char* end = nullptr;
     const double fraction = std::strtod(value.c_str(), &end);
     if (end == value.c_str() || *end != '\0' || !(fraction >= 0.0))
-      fail("attribute Parameters/ics.symmetry_breaking = '{}' is not a fraction", value);
+      fail("Parameters/ics.symmetry_breaking = '{}' is not a fraction", value);
     return fraction;
   } catch (const Error& e) {
     fail("file {}: {}", name, e.what());

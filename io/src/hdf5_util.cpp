@@ -144,14 +144,33 @@ void write_attribute(hid_t loc, const std::string& name, std::span<const std::ui
   write_attribute_raw(loc, name, H5T_STD_U64LE, H5T_NATIVE_UINT64, dims, values.data());
 }
 
-void write_attribute(hid_t loc, const std::string& name, const std::string& value) {
+Handle string_type(const std::string& value, const std::string& what) {
   // Fixed-length and null-terminated (the terminator included in the size), as SWIFT writes
   // strings; h5py and yt read these directly.
-  const std::string what = "writing attribute '" + name + "'";
   Handle type(check_id(H5Tcopy(H5T_C_S1), what), H5Tclose);
   check(H5Tset_size(type, value.size() + 1), what);
   check(H5Tset_strpad(type, H5T_STR_NULLTERM), what);
+  return type;
+}
+
+void write_attribute(hid_t loc, const std::string& name, const std::string& value) {
+  const std::string what = "writing attribute '" + name + "'";
+  Handle type = string_type(value, what);
   write_attribute_raw(loc, name, type, type, {}, value.c_str());
+}
+
+bool string_fits_attribute(const std::string& name, std::size_t value_size) {
+  // The version 1 attribute message HDF5 writes for such an attribute (H5O_attr_size): 8
+  // bytes of sizes, then the null-terminated name, the datatype message (8 bytes for a
+  // string) and the dataspace message (8 for a scalar), each padded to 8 bytes, then the
+  // value with its terminator. A version 1 object header stores the message's size padded to
+  // 8 bytes in 16 bits, so that must stay below 64 KiB. (HDF5 1.10.8 checks the unpadded size
+  // only: up to 7 bytes more are written with a size of 0 and the group cannot be opened
+  // again.) The unit test Hdf5Snapshot.LongParametersAreDatasets checks the bound against the
+  // library on both sides.
+  auto padded = [](std::size_t n) { return (n + 7) / 8 * 8; };
+  const std::size_t message = 8 + padded(name.size() + 1) + 8 + 8 + value_size + 1;
+  return padded(message) < std::size_t{64} << 10;
 }
 
 std::vector<double> read_attribute_doubles(hid_t loc, const std::string& name) {
@@ -179,6 +198,29 @@ std::string read_attribute_string(hid_t loc, const std::string& name) {
   const std::size_t size = H5Tget_size(type);
   std::string value(size, '\0');
   if (size > 0) check(H5Aread(attr, type, value.data()), what);
+  value.resize(value.find('\0') == std::string::npos ? size : value.find('\0'));
+  return value;
+}
+
+std::string read_dataset_string(hid_t loc, const std::string& name) {
+  const std::string what = "reading dataset " + name;
+  Handle dataset = open_dataset(loc, name);
+  Handle type(check_id(H5Dget_type(dataset), what), H5Tclose);
+  if (H5Tget_class(type) != H5T_STRING) fail("dataset {} is not a string", name);
+  Handle space(check_id(H5Dget_space(dataset), what), H5Sclose);
+  if (H5Sget_simple_extent_npoints(space) != 1) fail("dataset {} is not one string", name);
+  if (H5Tis_variable_str(type) > 0) {
+    Handle mem(check_id(H5Tcopy(H5T_C_S1), what), H5Tclose);
+    check(H5Tset_size(mem, H5T_VARIABLE), what);
+    char* text = nullptr;
+    check(H5Dread(dataset, mem, H5S_ALL, H5S_ALL, H5P_DEFAULT, &text), what);
+    std::string value = text != nullptr ? text : "";
+    H5free_memory(text);
+    return value;
+  }
+  const std::size_t size = H5Tget_size(type);
+  std::string value(size, '\0');
+  if (size > 0) check(H5Dread(dataset, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, value.data()), what);
   value.resize(value.find('\0') == std::string::npos ? size : value.find('\0'));
   return value;
 }

@@ -78,6 +78,14 @@ void write_attribute(hid_t loc, const std::string& name, std::span<const std::ui
 void write_attribute(hid_t loc, const std::string& name, std::span<const std::uint64_t> values);
 void write_attribute(hid_t loc, const std::string& name, const std::string& value);
 
+// Whether write_attribute(loc, name, value) can store a string of value_size characters.
+// Our files use the earliest file format (HDF5's default), where an attribute is one object
+// header message and a message must stay under 64 KiB: name, datatype, dataspace and the
+// value together.
+bool string_fits_attribute(const std::string& name, std::size_t value_size);
+// The fixed-length, null-terminated string type write_attribute gives `value`.
+Handle string_type(const std::string& value, const std::string& what);
+
 // Reads a numeric attribute of any stored numeric type, converted to double, int64 or
 // uint64. The number of elements is whatever the attribute holds (1 for a scalar).
 std::vector<double> read_attribute_doubles(hid_t loc, const std::string& name);
@@ -85,6 +93,8 @@ std::vector<std::int64_t> read_attribute_int64(hid_t loc, const std::string& nam
 
 // Reads a string attribute (fixed or variable length).
 std::string read_attribute_string(hid_t loc, const std::string& name);
+// Reads a scalar string dataset (fixed or variable length).
+std::string read_dataset_string(hid_t loc, const std::string& name);
 
 // Shape of a dataset (one entry per dimension).
 std::vector<hsize_t> dataset_shape(hid_t dataset, const std::string& what);

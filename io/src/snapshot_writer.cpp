@@ -142,11 +142,50 @@ void write_units(const Collective& c, hid_t file, const Units& units) {
   c.attribute(group, "UnitTime_in_s", units.time_s());
 }
 
+// A parameter value too long for an attribute (an output.times list of thousands of times):
+// a scalar dataset of the same name in /Parameters, of the string type the attribute would
+// have had. Fixed-length in contiguous storage and without timestamps, so that the file's
+// bytes depend on the value alone: a variable-length string would live in a global heap
+// collection, whose unused space HDF5 may leave uncleared (it clears it only when built with
+// H5_CLEAR_MEMORY), and the later file format that dense attribute storage needs would change
+// every snapshot's bytes. Rank 0 writes the value, the other ranks select nothing.
+void write_string_dataset(const Collective& c, hid_t group, const std::string& name,
+                          const std::string& value) {
+  const std::string what = "writing dataset '" + name + "'";
+  int rank = 0;
+  MPI_Comm_rank(c.comm, &rank);
+  Handle dataset;
+  c([&] {
+    Handle type = h5::string_type(value, what);
+    Handle file_space = h5::simple_space({});
+    Handle create = h5::property_list(H5P_DATASET_CREATE);
+    h5::check(H5Pset_obj_track_times(create, false), what);
+    dataset = Handle(h5::check_id(H5Dcreate2(group, name.c_str(), type, file_space, H5P_DEFAULT,
+                                             create, H5P_DEFAULT),
+                                  what),
+                     H5Dclose);
+    Handle mem_space = h5::simple_space({});
+    if (rank != 0) {
+      h5::check(H5Sselect_none(file_space), what);
+      h5::check(H5Sselect_none(mem_space), what);
+    }
+    Handle transfer = h5::property_list(H5P_DATASET_XFER);
+    h5::check(H5Pset_dxpl_mpio(transfer, H5FD_MPIO_COLLECTIVE), what);
+    h5::check(H5Dwrite(dataset, type, mem_space, file_space, transfer, value.c_str()), what);
+  });
+  c([&] { dataset.close(what); });
+}
+
 void write_parameters(const Collective& c, hid_t file,
                       const std::map<std::string, std::string>& parameters) {
   Handle group = c.group(file, "Parameters");
   try {
-    for (const auto& [key, value] : parameters) c.attribute(group, key, value);
+    for (const auto& [key, value] : parameters) {
+      if (h5::string_fits_attribute(key, value.size()))
+        c.attribute(group, key, value);
+      else
+        write_string_dataset(c, group, key, value);
+    }
   } catch (const Error& e) {
     fail("group /Parameters: {}", e.what());
   }
@@ -295,7 +334,10 @@ std::uint64_t size_bound(const SnapshotColumns& columns, const SnapshotOptions& 
       bytes += rows * static_cast<std::uint64_t>(info.components) * 8 + (4 << 10);
     }
   }
-  for (const auto& [key, value] : options.parameters) bytes += 512 + key.size() + value.size();
+  for (const auto& [key, value] : options.parameters) {
+    bytes += 512 + key.size() + value.size();
+    if (!h5::string_fits_attribute(key, value.size())) bytes += 4 << 10;  // a dataset's headers
+  }
   return bytes;
 }
 

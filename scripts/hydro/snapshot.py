@@ -87,8 +87,13 @@ class Snapshot:
             self.time = float(header["Time"])
             box = np.atleast_1d(np.asarray(header["BoxSize"], dtype=float))
             self.box = np.repeat(box, 3) if box.size == 1 else box
-            self.parameters = ({k: _parse_value(v) for k, v in f["Parameters"].attrs.items()}
-                               if "Parameters" in f else {})
+            self.parameters = {}
+            if "Parameters" in f:
+                # String attributes, and datasets for values too long for an attribute.
+                group = f["Parameters"]
+                self.parameters = {k: _parse_value(v) for k, v in group.attrs.items()}
+                self.parameters.update({k: _parse_value(v[()]) for k, v in group.items()
+                                        if isinstance(v, h5py.Dataset)})
             gas = f["PartType0"]
             self.gas = {name: gas[name][...] for name in GAS_FIELDS if name in gas}
         order = np.argsort(self.gas["ParticleIDs"], kind="stable")

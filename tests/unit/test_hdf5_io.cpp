@@ -9,6 +9,7 @@
 #include <cstring>
 #include <filesystem>
 #include <fstream>
+#include <optional>
 #include <random>
 #include <string>
 #include <vector>
@@ -435,6 +436,118 @@ TEST(Hdf5Snapshot, OverwritesStalePartial) {
   write_snapshot(path.string(), local_share(make_snapshot(4, 4, 4)), {});
   EXPECT_FALSE(fs::exists(partial_path(path)));
   EXPECT_EQ(read_hdf5_ics(path.string()).particles.total(), 12u);
+}
+
+// Whether a string attribute `name` of `length` characters (of the type the writer gives
+// it), written on a group of a fresh file in the default (earliest) file format between two
+// short ones, reads back.
+bool string_attribute_round_trips(const fs::path& p, const char* name, std::size_t length) {
+  H5Eset_auto2(H5E_DEFAULT, nullptr, nullptr);
+  const std::string value(length, 'v');
+  {
+    H5 file(H5Fcreate(p.c_str(), H5F_ACC_TRUNC, H5P_DEFAULT, H5P_DEFAULT), H5Fclose);
+    H5 group(H5Gcreate2(file, "Parameters", H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT), H5Gclose);
+    H5 space(H5Screate(H5S_SCALAR), H5Sclose);
+    const std::vector<std::pair<std::string, std::string>> attributes = {
+        {"a", "before"}, {name, value}, {"z", "after"}};
+    for (const auto& [attr_name, text] : attributes) {
+      H5 type(H5Tcopy(H5T_C_S1), H5Tclose);
+      H5Tset_size(type, text.size() + 1);
+      H5Tset_strpad(type, H5T_STR_NULLTERM);
+      H5 attr(H5Acreate2(group, attr_name.c_str(), type, space, H5P_DEFAULT, H5P_DEFAULT),
+              H5Aclose);
+      if (attr.id < 0 || H5Awrite(attr, type, text.c_str()) < 0) return false;
+    }
+  }
+  H5 file = open_ro(p);
+  H5 group(H5Gopen2(file, "Parameters", H5P_DEFAULT), H5Gclose);
+  if (group.id < 0) return false;
+  return string_attribute(file, "Parameters", name) == value &&
+         string_attribute(file, "Parameters", "z") == "after";
+}
+
+// The scalar fixed-length string dataset `name` of /Parameters, or nothing if there is none.
+std::optional<std::string> string_dataset(hid_t file, const std::string& name) {
+  const std::string path = "Parameters/" + name;
+  if (H5Lexists(file, path.c_str(), H5P_DEFAULT) <= 0) return std::nullopt;
+  H5 dset(H5Dopen2(file, path.c_str(), H5P_DEFAULT), H5Dclose);
+  H5 type(H5Dget_type(dset), H5Tclose);
+  H5 space(H5Dget_space(dset), H5Sclose);
+  EXPECT_EQ(H5Tget_class(type), H5T_STRING) << name;
+  EXPECT_LE(H5Tis_variable_str(type), 0) << name;
+  EXPECT_EQ(H5Sget_simple_extent_type(space), H5S_SCALAR) << name;
+  std::string s(H5Tget_size(type), '\0');
+  EXPECT_GE(H5Dread(dset, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, s.data()), 0) << name;
+  return s.substr(0, s.find('\0'));
+}
+
+// A value too long for an attribute (a long output.times list) is a string dataset of the
+// same name in /Parameters; every value that fits stays an attribute, up to HDF5's limit.
+TEST(Hdf5Snapshot, LongParametersAreDatasets) {
+  const fs::path dir = test_dir();
+  const fs::path path = dir / "snapshot_0000.hdf5";
+  // Names of 8 to 15 characters: 8 + 16 (name) + 8 (type) + 8 (space) + length + 1, padded
+  // to 8 bytes, below 65536.
+  const std::size_t longest = 65487;
+  if (mpi_rank() == 0) {
+    EXPECT_TRUE(string_attribute_round_trips(dir / "probe.hdf5", "at.limit", longest));
+    EXPECT_FALSE(string_attribute_round_trips(dir / "probe.hdf5", "past.limit", longest + 1));
+  }
+  std::string times = "[0";
+  for (int i = 1; i < 10000; ++i) times += ", " + std::to_string(i * 1e-4);
+  times += "]";
+  SnapshotOptions options;
+  options.parameters = {{"hydro.gamma", "1.6666667"},
+                        {"at.limit", std::string(longest, 'a')},
+                        {"past.limit", std::string(longest + 1, 'p')},
+                        {"output.times", times},
+                        {"z.after", "written after the datasets"}};
+  write_snapshot(path.string(), local_share(make_snapshot(6, 5, 0)), options);
+
+  H5 file = open_ro(path);
+  ASSERT_GE(file.id, 0);
+  EXPECT_EQ(string_attribute(file, "Parameters", "hydro.gamma"), "1.6666667");
+  EXPECT_TRUE(string_attribute(file, "Parameters", "at.limit") == std::string(longest, 'a'));
+  EXPECT_EQ(string_attribute(file, "Parameters", "z.after"), "written after the datasets");
+  EXPECT_FALSE(string_dataset(file, "at.limit"));
+  for (const char* name : {"past.limit", "output.times"}) {
+    EXPECT_LE(H5Aexists_by_name(file, "Parameters", name, H5P_DEFAULT), 0) << name;
+    EXPECT_TRUE(string_dataset(file, name) == options.parameters.at(name)) << name;
+  }
+}
+
+// A run started from a stardag snapshot reads the recorded ics.periodic and
+// ics.symmetry_breaking in either form.
+TEST(Hdf5Ics, RecordedParametersAreReadInEitherForm) {
+  const fs::path dir = test_dir();
+  const fs::path path = dir / "snapshot_0000.hdf5";
+  SnapshotOptions options;
+  options.parameters = {{"ics.periodic", "false"}, {"ics.symmetry_breaking", "0.002"}};
+  write_snapshot(path.string(), local_share(make_snapshot(6, 5, 0)), options);
+  Snapshot back = read_hdf5_ics(path.string());
+  EXPECT_EQ(back.header.periodic, std::optional<bool>(false));
+  EXPECT_EQ(back.header.symmetry_breaking, 0.002);
+  barrier();
+  if (mpi_rank() == 0) {
+    H5 file = open_rw(path);
+    ASSERT_GE(file.id, 0);
+    H5 group(H5Gopen2(file, "Parameters", H5P_DEFAULT), H5Gclose);
+    for (const auto& [name, value] :
+         {std::pair<const char*, const char*>{"ics.periodic", "true"},
+          std::pair<const char*, const char*>{"ics.symmetry_breaking", "0.004"}}) {
+      ASSERT_GE(H5Adelete(group, name), 0);
+      H5 type(H5Tcopy(H5T_C_S1), H5Tclose);
+      H5Tset_size(type, std::strlen(value) + 1);
+      H5 space(H5Screate(H5S_SCALAR), H5Sclose);
+      H5 dset(H5Dcreate2(group, name, type, space, H5P_DEFAULT, H5P_DEFAULT, H5P_DEFAULT),
+              H5Dclose);
+      ASSERT_GE(H5Dwrite(dset, type, H5S_ALL, H5S_ALL, H5P_DEFAULT, value), 0);
+    }
+  }
+  barrier();
+  back = read_hdf5_ics(path.string());
+  EXPECT_EQ(back.header.periodic, std::optional<bool>(true));
+  EXPECT_EQ(back.header.symmetry_breaking, 0.004);
 }
 
 // --- reader errors ---
