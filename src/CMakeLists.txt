@@ -36,6 +36,8 @@ add_library(stardag_engine
   engine/halo.cpp
   engine/particle_exchange.cpp
   modules/registry.cpp
+  modules/gravity/gravity_keys.cpp
+  modules/hydro/hydro_keys.cpp
   modules/gravity/gravity_module.cpp
   modules/hydro/hydro_module.cpp
   modules/gravity/gravity_kinds.cpp

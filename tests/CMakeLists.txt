@@ -22,6 +22,8 @@ function(stardag_unit_test name)
   add_executable(${name} unit/${name}.cpp ${ARGN})
   target_link_libraries(${name} PRIVATE stardag_engine GTest::gtest stardag_warnings)
   target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR})
+  # The modules' keys and kinds, installed before main (as the stardag executable does).
+  target_compile_options(${name} PRIVATE -include ${CMAKE_CURRENT_SOURCE_DIR}/unit/modules_for_tests.hpp)
   # gtest_discover_tests runs the discovery and every test through this prefix.
   set_target_properties(${name} PROPERTIES CROSSCOMPILING_EMULATOR ${STARDAG_PRIVATE_TMPDIR})
   gtest_discover_tests(${name} PROPERTIES TIMEOUT 300 LABELS unit
@@ -152,5 +154,6 @@ if(STARDAG_BUILD_BENCHMARKS)
     add_executable(${name} ${file})
     target_link_libraries(${name} PRIVATE stardag_engine benchmark::benchmark stardag_warnings)
     target_include_directories(${name} PRIVATE ${CMAKE_SOURCE_DIR})
+    target_compile_options(${name} PRIVATE -include ${CMAKE_CURRENT_SOURCE_DIR}/unit/modules_for_tests.hpp)
   endforeach()
 endif()

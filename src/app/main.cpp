@@ -15,6 +15,7 @@
 #include <thread>
 
 #include "stardag/cli.hpp"
+#include "stardag/modules/registry.hpp"
 
 namespace {
 
@@ -37,6 +38,7 @@ int main(int argc, char** argv) {
   // A write past the file size limit (ulimit -f) then fails with EFBIG and is reported like a
   // full disk, instead of the signal killing the process without a word.
   std::signal(SIGXFSZ, SIG_IGN);
+  stardag::install_modules();  // the modules' configuration keys and task kinds
   int provided = 0;
   // The halo messages travel on a thread of their own (tasks::MessageThread).
   MPI_Init_thread(&argc, &argv, MPI_THREAD_MULTIPLE, &provided);

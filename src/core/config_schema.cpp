@@ -1,14 +1,19 @@
-// The schema of every configuration key: type, default, range and documentation. This table is
-// the single source for validation, for the resolved config written with the outputs, and for
+// The schema of the engine's configuration keys: type, default, range and documentation; each
+// physics module declares its own section (src/modules/*/*_keys.cpp), installed between the
+// physical set-up and the engine's own keys. These tables are the single source for
+// validation, for the resolved config written with the outputs, and for
 // docs/configuration.md (a test checks that every key is documented there).
 #include <array>
+#include <atomic>
+#include <stdexcept>
 
 #include "stardag/config.hpp"
 
 namespace stardag {
 namespace {
 
-const std::vector<KeySpec>& schema() {
+// The engine's keys before the modules' sections (the physical set-up)...
+const std::vector<KeySpec>& keys_before_modules() {
   static const std::vector<KeySpec> keys = {
       // units
       {.path = "units.length_cm",
@@ -83,120 +88,13 @@ const std::vector<KeySpec>& schema() {
        .min = 0.0,
        .min_exclusive = true,
        .derived = "(end - begin) / 100"},
-      // hydrodynamics
-      {.path = "hydro.enabled",
-       .type = KeyType::boolean,
-       .doc = "SPH for the gas",
-       .derived = "true when the ICs have gas"},
-      {.path = "hydro.gamma",
-       .type = KeyType::real,
-       .default_value = "1.6666666666666667",
-       .doc = "adiabatic index",
-       .min = 1.0,
-       .min_exclusive = true},
-      {.path = "hydro.neighbours",
-       .type = KeyType::real,
-       .default_value = "48",
-       .doc = "desired neighbour number (mass in the kernel = m * neighbours)",
-       .min = 0.0,
-       .min_exclusive = true},
-      {.path = "hydro.neighbour_deviation",
-       .type = KeyType::real,
-       .default_value = "1e-4",
-       .doc = "tolerance on the kernel mass, relative to hydro.neighbours",
-       .min = 0.0,
-       .max = 0.5,
-       .min_exclusive = true},
-      {.path = "hydro.viscosity_alpha",
-       .type = KeyType::real,
-       .default_value = "0.8",
-       .doc = "artificial viscosity strength",
-       .min = 0.0,
-       .max = 10.0},
-      {.path = "hydro.balsara",
-       .type = KeyType::boolean,
-       .default_value = "true",
-       .doc = "Balsara (1995) switch on the viscosity (Gadget-2); false: full viscosity in "
-              "shear flows too"},
-      {.path = "hydro.max_bin_difference",
-       .type = KeyType::integer,
-       .default_value = "1",
-       .doc = "time-step limiter: most time bins a gas particle may lie above any neighbour "
-              "(1: steps at most twice as long; SWIFT's 2 lets blasts gain more energy; "
-              "sleeping neighbours are woken)",
-       .min = 0.0,
-       .max = 8.0},
-      {.path = "hydro.signal_wake_up",
-       .type = KeyType::boolean,
-       .default_value = "true",
-       .doc = "also wake sleeping gas when the signal velocity with its neighbours, as they are "
-              "now, asks for a shorter step than its bin (false: bins alone, as SWIFT)"},
-      {.path = "hydro.courant",
-       .type = KeyType::real,
-       .default_value = "0.15",
-       .doc = "Courant factor",
-       .min = 0.0,
-       .max = 1.0,
-       .min_exclusive = true},
-      // gravity
-      {.path = "gravity.enabled",
-       .type = KeyType::boolean,
-       .default_value = "true",
-       .doc = "self-gravity"},
-      {.path = "gravity.opening",
-       .type = KeyType::choice,
-       .default_value = "relative",
-       .doc = "tree opening criterion: relative (Gadget-2) or geometric (Barnes-Hut)",
-       .choices = {"relative", "geometric"}},
-      {.path = "gravity.tolerance",
-       .type = KeyType::real,
-       .doc = "relative: force accuracy parameter; geometric: opening angle",
-       .min = 0.0,
-       .max = 2.0,
-       .min_exclusive = true,
-       .derived = "0.005 (relative) or 0.7 (geometric)"},
-      {.path = "gravity.softening",
-       .type = KeyType::real,
-       .doc = "Plummer-equivalent softening length of every type",
-       .min = 0.0,
-       .min_exclusive = true,
-       .derived = "required when gravity is on"},
-      {.path = "gravity.softening_gas",
-       .type = KeyType::real,
-       .doc = "softening of gas",
-       .min = 0.0,
-       .min_exclusive = true,
-       .derived = "gravity.softening"},
-      {.path = "gravity.softening_dm",
-       .type = KeyType::real,
-       .doc = "softening of dark matter",
-       .min = 0.0,
-       .min_exclusive = true,
-       .derived = "gravity.softening"},
-      {.path = "gravity.softening_stars",
-       .type = KeyType::real,
-       .doc = "softening of stars",
-       .min = 0.0,
-       .min_exclusive = true,
-       .derived = "gravity.softening"},
-      {.path = "gravity.solver",
-       .type = KeyType::choice,
-       .default_value = "tree",
-       .doc = "tree, or direct (exact summation)",
-       .choices = {"tree", "direct"}},
-      // Half Gadget-2's usual ErrTolIntAccuracy of 0.025 (issue 25): with 0.025 a Plummer
-      // sphere of 20000 particles (softening 0.01, to t = 20) drifts by |dE/E| 0.8-1.7e-3 here
-      // and, measured from its snapshots on the same files, 0.8-1.8e-3 in Gadget-2 itself (the
-      // same bins and force updates: the drift is that integrator's); 0.0125 gives 1.5-3.5e-4
-      // on the same three samplings for 34% more force updates. See docs/gravity.md.
-      {.path = "gravity.timestep_eta",
-       .type = KeyType::real,
-       .default_value = "0.0125",
-       .doc = "gravitational time-step accuracy eta of dt = sqrt(2 eta epsilon / |a|) (Gadget-2 "
-              "ErrTolIntAccuracy; 0.025 gives Gadget-2's usual steps)",
-       .min = 0.0,
-       .max = 1.0,
-       .min_exclusive = true},
+  };
+  return keys;
+}
+
+// ... and after them (the engine's own: task graph, domains, output).
+const std::vector<KeySpec>& keys_after_modules() {
+  static const std::vector<KeySpec> keys = {
       // task graph
       {.path = "tasks.cell_max_particles",
        .type = KeyType::integer,
@@ -286,8 +184,27 @@ const std::vector<KeySpec>& schema() {
   return keys;
 }
 
+std::atomic<const std::vector<KeySpec>*> installed{nullptr};
+
 }  // namespace
 
-std::span<const KeySpec> config_schema() { return schema(); }
+void install_module_keys(std::span<const std::span<const KeySpec>> sections) {
+  static const std::vector<KeySpec> all = [&] {
+    std::vector<KeySpec> keys = keys_before_modules();
+    for (const auto& section : sections) keys.insert(keys.end(), section.begin(), section.end());
+    const auto& after = keys_after_modules();
+    keys.insert(keys.end(), after.begin(), after.end());
+    return keys;
+  }();
+  installed.store(&all);
+}
+
+std::span<const KeySpec> config_schema() {
+  const std::vector<KeySpec>* keys = installed.load();
+  if (!keys)
+    throw std::logic_error(
+        "internal: the modules' configuration keys are not installed (stardag::install_modules)");
+  return *keys;
+}
 
 }  // namespace stardag

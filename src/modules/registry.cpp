@@ -1,35 +1,26 @@
-// The physics modules compiled into stardag. Adding one is one line here (see docs/modules.md).
+// The physics modules compiled into stardag, in registration order. Adding one is one entry
+// here (see docs/modules.md).
 #include "stardag/modules/registry.hpp"
 
 #include "stardag/modules/gravity_module.hpp"
 #include "stardag/modules/hydro_module.hpp"
 
 namespace stardag {
-namespace {
-
-const ModuleEntry kHydro = {.kinds = modules::hydro_kinds,
-                            .wanted =
-                                [](const Config& config, const RunFacts& facts) {
-                                  return config.boolean("hydro.enabled") && facts.gas_particles > 0;
-                                },
-                            .make = [](const Config& config, const ModuleContext& context,
-                                       Integrator& integrator) -> std::unique_ptr<Module> {
-                              HydroModule::check_initial_gas(context.particles[Species::gas]);
-                              return std::make_unique<HydroModule>(config, context, integrator);
-                            }};
-
-const ModuleEntry kGravity = {
-    .kinds = modules::gravity_kinds,
-    .wanted = [](const Config& config,
-                 const RunFacts&) { return config.boolean("gravity.enabled"); },
-    .make = [](const Config& config, const ModuleContext& context, Integrator&)
-        -> std::unique_ptr<Module> { return std::make_unique<GravityModule>(config, context); }};
-
-}  // namespace
 
 std::span<const ModuleEntry> registered_modules() {
-  static const ModuleEntry modules[] = {kHydro, kGravity};
+  static const ModuleEntry modules[] = {hydro_module(), gravity_module()};
   return modules;
+}
+
+void install_modules() {
+  static const bool installed = [] {
+    std::vector<std::span<const KeySpec>> sections;
+    for (const ModuleEntry& m : registered_modules()) sections.push_back(m.keys());
+    install_module_keys(sections);
+    step_kinds();
+    return true;
+  }();
+  (void)installed;
 }
 
 const tasks::KindTable& step_kinds() {

@@ -15,7 +15,6 @@
 #include <deque>
 #include <vector>
 
-#include "../unit/step_kinds_for_tests.hpp"
 #include "stardag/tasks/profiler.hpp"
 #include "stardag/tasks/task_graph.hpp"
 #include "stardag/tasks/task_kinds.hpp"

@@ -21,7 +21,6 @@
 #include "stardag/tasks/messages.hpp"
 #include "stardag/tasks/profiler.hpp"
 #include "stardag/tasks/task_graph.hpp"
-#include "step_kinds_for_tests.hpp"
 
 namespace {
 // Counts the message thread's polls (PMPI interposition), to see it quiet between runs.

@@ -24,7 +24,6 @@
 #include "stardag/tasks/profiler.hpp"
 #include "stardag/tasks/task_kinds.hpp"
 #include "stardag/tasks/trace_writer.hpp"
-#include "step_kinds_for_tests.hpp"
 
 namespace stardag::tasks {
 namespace {

@@ -9,7 +9,6 @@
 
 #include "stardag/tasks/step_graph.hpp"
 #include "stardag/tasks/task_graph.hpp"
-#include "step_kinds_for_tests.hpp"
 
 namespace stardag::tasks {
 namespace {

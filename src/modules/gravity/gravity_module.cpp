@@ -3,9 +3,22 @@
 #include <algorithm>
 #include <cmath>
 
+#include "stardag/modules/keys.hpp"
+#include "stardag/modules/kinds.hpp"
 #include "stardag/physics/gravity/timestep.hpp"
 
 namespace stardag {
+
+ModuleEntry gravity_module() {
+  return {.keys = modules::gravity_keys,
+          .kinds = modules::gravity_kinds,
+          .wanted = [](const Config& config,
+                       const RunFacts&) { return config.boolean("gravity.enabled"); },
+          .make = [](const Config& config, const ModuleContext& context,
+                     Integrator&) -> std::unique_ptr<Module> {
+            return std::make_unique<GravityModule>(config, context);
+          }};
+}
 
 GravityModule::GravityModule(const Config& config, const ModuleContext& context)
     : context_(context), solver_(config, context.periodic_box) {}

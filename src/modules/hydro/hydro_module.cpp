@@ -1,8 +1,25 @@
 #include "stardag/modules/hydro_module.hpp"
 
 #include "stardag/error.hpp"
+#include "stardag/modules/keys.hpp"
+#include "stardag/modules/kinds.hpp"
 
 namespace stardag {
+
+ModuleEntry hydro_module() {
+  return {.keys = modules::hydro_keys,
+          .kinds = modules::hydro_kinds,
+          // SPH needs gas somewhere (all ranks: RunFacts).
+          .wanted =
+              [](const Config& config, const RunFacts& facts) {
+                return config.boolean("hydro.enabled") && facts.gas_particles > 0;
+              },
+          .make = [](const Config& config, const ModuleContext& context,
+                     Integrator& integrator) -> std::unique_ptr<Module> {
+            HydroModule::check_initial_gas(context.particles[Species::gas]);
+            return std::make_unique<HydroModule>(config, context, integrator);
+          }};
+}
 
 void HydroModule::check_initial_gas(const ParticleStore& gas) {
   const auto mass = gas.real(Field::masses);

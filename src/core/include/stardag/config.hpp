@@ -46,7 +46,11 @@ struct GeneratorSpec {
   std::vector<KeySpec> parameters;  // paths are the bare parameter names
 };
 
+// Every key: the engine's, with the modules' sections installed once at start-up by the
+// engine (stardag::install_modules) between the physical set-up (units, ics, time) and the
+// engine's own (tasks, domain, output). Throws std::logic_error before that.
 std::span<const KeySpec> config_schema();
+void install_module_keys(std::span<const std::span<const KeySpec>> sections);
 std::span<const GeneratorSpec> generator_schema();
 const GeneratorSpec* find_generator(std::string_view name);
 

@@ -5,6 +5,7 @@
 #include "stardag/config.hpp"
 #include "stardag/gravity_solver.hpp"
 #include "stardag/module.hpp"
+#include "stardag/modules/registry.hpp"
 
 namespace stardag {
 
@@ -24,5 +25,8 @@ class GravityModule final : public Module {
   ModuleContext context_;
   GravitySolver solver_;
 };
+
+// Its entry in the registry (src/modules/registry.cpp).
+ModuleEntry gravity_module();
 
 }  // namespace stardag

@@ -7,6 +7,7 @@
 #include "stardag/config.hpp"
 #include "stardag/hydro_solver.hpp"
 #include "stardag/module.hpp"
+#include "stardag/modules/registry.hpp"
 
 namespace stardag {
 
@@ -36,5 +37,8 @@ class HydroModule final : public Module {
   ModuleContext context_;
   HydroSolver solver_;
 };
+
+// Its entry in the registry (src/modules/registry.cpp).
+ModuleEntry hydro_module();
 
 }  // namespace stardag

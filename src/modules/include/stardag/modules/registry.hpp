@@ -6,6 +6,7 @@
 
 #include "stardag/config.hpp"
 #include "stardag/module.hpp"
+#include "stardag/modules/keys.hpp"
 #include "stardag/modules/kinds.hpp"
 
 namespace stardag {
@@ -16,6 +17,7 @@ struct RunFacts {
 };
 
 struct ModuleEntry {
+  std::span<const KeySpec> (*keys)();  // its section of the configuration schema
   tasks::ModuleKinds (*kinds)();
   bool (*wanted)(const Config& config, const RunFacts& facts);
   // Makes the module (once its `wanted` said yes); it may declare what the integrator
@@ -27,5 +29,9 @@ struct ModuleEntry {
 // In registration order: the order of their kinds at a shared point of the step, of their
 // hooks within one task, and of their statistics.
 std::span<const ModuleEntry> registered_modules();
+
+// Installs the modules' configuration keys and the step's kinds table (idempotent): main()
+// calls it before anything reads a config; tests get it through tests/unit/modules_for_tests.hpp.
+void install_modules();
 
 }  // namespace stardag
