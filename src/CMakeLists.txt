@@ -23,6 +23,7 @@ add_library(stardag_engine
   engine/engine.cpp
   engine/simulation.cpp
   engine/rebuild.cpp
+  engine/births.cpp
   engine/domains.cpp
   engine/order_leaves.cpp
   engine/smoothing_length_guess.cpp
@@ -42,6 +43,8 @@ add_library(stardag_engine
   modules/gravity/gravity_solver.cpp
   modules/hydro/hydro_kinds.cpp
   modules/hydro/hydro_solver.cpp
+  modules/example_spawning/example_spawning_kinds.cpp
+  modules/example_spawning/example_spawning_module.cpp
   ics/generators.cpp
   ics/glass.cpp
   ics/uniform.cpp

@@ -80,7 +80,7 @@ foreach(case IN ITEMS
     unknown_generator_parameter nonpositive_softening tolerance_out_of_range
     gravity_in_rectangular_box output_first_without_interval gamma_not_above_one
     nonpositive_neighbours negative_internal_energy negative_density zero_mass_gas
-    smoothing_length_cannot_converge)
+    smoothing_length_cannot_converge ids_too_large_for_births)
   stardag_e2e_test(bad_input.${case} bad_input.py ${case})
 endforeach()
 stardag_e2e_test(cli.help_and_version cli.py help_and_version)
@@ -139,6 +139,14 @@ foreach(case IN ITEMS sedov sleepers gravity evrard ic_file reproducible failure
   set_property(TEST mpi.physics_${case} PROPERTY TIMEOUT 300)
   set_property(TEST mpi.physics_${case} APPEND PROPERTY LABELS mpi)
 endforeach()
+
+# Births (the example spawning module): IDs, threads, ranks, migration, mass.
+foreach(case IN ITEMS ids threads ranks mass)
+  stardag_e2e_test(births.${case} births.py ${case})
+  set_property(TEST births.${case} APPEND PROPERTY ENVIRONMENT "MPIEXEC=${MPIEXEC_EXECUTABLE}")
+  set_property(TEST births.${case} PROPERTY TIMEOUT 120)
+endforeach()
+set_property(TEST births.ids births.ranks APPEND PROPERTY LABELS mpi)
 
 # Benchmarks (Google Benchmark) are built but never run by ctest: run them on purpose,
 # e.g. build/bin/bench_scheduling. Each tests/benchmarks/bench_*.cpp is one executable.

@@ -410,6 +410,7 @@ std::vector<std::pair<std::string, YAML::Node>> Config::resolved_entries() const
   // Generator parameters follow the schema's own ics keys so each section stays in one piece.
   const auto schema = config_schema();
   for (std::size_t i = 0; i < schema.size(); ++i) {
+    if (!schema[i].written_when.empty() && !boolean(std::string(schema[i].written_when))) continue;
     add(std::string(schema[i].path));
     const bool last_ics_key = section_of(schema[i].path) == "ics" &&
                               (i + 1 == schema.size() || section_of(schema[i + 1].path) != "ics");

@@ -72,6 +72,10 @@ constexpr FieldInfo kFieldTable[] = {
      "tick whose time-bin limiter last shortened the step (-1: never)"},
     {Field::order_key, "OrderKey", ValueType::integer, 1, kAllSpeciesMask, OutputRule::never, false,
      kNone, "Peano-Hilbert key the stores are sorted by, from the position at the last re-keying"},
+    {Field::initial_mass, "InitialMass", ValueType::real, 1, kGas | kStars, OutputRule::physics,
+     false, kMass, "mass at birth (stars); mass in the initial conditions (gas, with births)"},
+    {Field::spawn_count, "SpawnCount", ValueType::integer, 1, kGas, OutputRule::never, false, kNone,
+     "how many particles the gas particle has spawned (its children's IDs: birth_ids.hpp)"},
 };
 static_assert(std::size(kFieldTable) == kNumFields, "one registry line per Field");
 
@@ -206,6 +210,22 @@ void ParticleStore::append(const ParticleStore& other) {
       column.insert(column.end(), more.begin(), more.end());
   }
   size_ += other.size_;
+}
+
+std::size_t ParticleStore::append_copy(const ParticleStore& other, std::size_t i) {
+  const std::size_t j = size_;
+  resize(size_ + 1);
+  ids_[j] = other.ids_[i];
+  for (const FieldInfo& info : kFieldTable) {
+    if (!has(info.field) || !other.has(info.field) || info.type == ValueType::id) continue;
+    const auto c = static_cast<std::size_t>(info.components);
+    if (info.type == ValueType::integer)
+      integer_[index(info.field)][j] = other.integer_[index(info.field)][i];
+    else
+      for (std::size_t k = 0; k < c; ++k)
+        real_[index(info.field)][c * j + k] = other.real_[index(info.field)][c * i + k];
+  }
+  return j;
 }
 
 std::size_t Particles::total() const {

@@ -3,6 +3,7 @@
 #include <mpi.h>
 
 #include <algorithm>
+#include <limits>
 #include <numeric>
 
 #include "simulation_detail.hpp"
@@ -39,6 +40,14 @@ void Simulation::keep_own_particles(std::array<std::vector<double>, kNumSpecies>
       continue;
     }
     std::vector<std::size_t> own;
+    // Births since the last rebuild (Simulation::apply_births): converted parents leave, the
+    // children (appended after every cell) are this rank's.
+    std::vector<char> gone;
+    if (!gone_[k].empty()) {
+      gone.assign(store.size(), 0);
+      for (const std::size_t i : gone_[k]) gone[i] = 1;
+    }
+    const std::size_t born = std::min(born_from_[k], store.size());
     for (std::size_t c = 0; c < local_cell_.size(); ++c) {
       if (!local_cell_[c]) continue;
       const Cell& cell = cells_.cells[cells_.top_level[c]];
@@ -46,12 +55,19 @@ void Simulation::keep_own_particles(std::array<std::vector<double>, kNumSpecies>
           use_measured ? cell_cost_[c] / static_cast<double>(std::max<std::size_t>(cell.count(), 1))
                        : 0.0;
       for (std::size_t i = cell.begin[k]; i < cell.end[k]; ++i) {
+        if (!gone.empty() && gone[i]) continue;
         own.push_back(i);
         costs[k].push_back(share + floor);
       }
     }
+    for (std::size_t i = born; i < store.size(); ++i) {
+      own.push_back(i);
+      costs[k].push_back(floor);
+    }
+    gone_[k].clear();
     if (own.size() != store.size()) store.select(own);
   }
+  born_from_.fill(std::numeric_limits<std::size_t>::max());
 }
 
 void Simulation::decompose(const std::array<std::vector<double>, kNumSpecies>& costs) {

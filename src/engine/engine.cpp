@@ -26,6 +26,7 @@
 #include "stardag/io/statistics.hpp"
 #include "stardag/output_directory.hpp"
 #include "stardag/physics/kinematics.hpp"
+#include "stardag/modules/registry.hpp"
 #include "stardag/simulation.hpp"
 #include "stardag/stop_signals.hpp"
 #include "stardag/trace_output.hpp"
@@ -354,10 +355,8 @@ void check_ids_unique_over_ranks(const Snapshot& snapshot, const std::string& so
         source, smallest);
 }
 
-// True when a module that is on may spawn particles during the run; then the ICs' IDs must
-// leave room for the children's (stardag/birth_ids.hpp). No module spawns yet: the module
-// seam answers this from the modules that are on.
-bool births_possible(const Config& /*config*/) { return false; }
+// births_possible (stardag/modules/registry.hpp): a module that is on may spawn particles
+// during the run; then the ICs' IDs must leave room for the children's (stardag/birth_ids.hpp).
 
 // The largest particle ID over every rank's share. Collective.
 std::uint64_t largest_id_over_ranks(const Particles& particles) {
@@ -465,6 +464,9 @@ void run(const RunOptions& options) {
   io::SnapshotOptions snapshot_options;
   snapshot_options.units = units;
   snapshot_options.accelerations = config.boolean("output.accelerations");
+  // With births the stars' formation times, initial masses and metallicities (the gas's
+  // cooling columns are freed: Simulation::Simulation).
+  snapshot_options.physics = births_possible(config);
   snapshot_options.parameters = config.resolved_flat();
   SnapshotSeries snapshots(out_dir, snapshot_options);
   const bool write_statistics = config.boolean("output.statistics");

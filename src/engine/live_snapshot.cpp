@@ -64,7 +64,7 @@ Snapshot Simulation::start_columns(bool with_physics_fields) const {
     ParticleStore& out = kept.particles[s];
     out = store.output_copy(own_particles(s), fields);
     for (const Field f : fields) {
-      if (!out.has(f)) continue;
+      if (!out.has(f) || !store.has(f)) continue;
       const auto values = now.real(s, f, scratch);
       std::copy(values.begin(), values.end(), out.real(f).begin());
     }

@@ -77,6 +77,7 @@ void Simulation::rebuild(bool rekey) {
   for (auto& seconds : cell_seconds_) seconds.assign(n, 0.0);
   for (auto& counts : cell_counts_) counts.assign(n, 0.0);
   cell_totals_.assign(n, Totals{});
+  births_.per_cell().assign(static_cast<std::size_t>(n), {});
   cell_moved_.assign(n, 0.0);
   cell_active_.assign(n, 0);
   cell_cost_.assign(n, 0.0);

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <limits>
 
 #include "simulation_detail.hpp"
 #include "stardag/error.hpp"
@@ -22,7 +23,7 @@
 namespace stardag {
 
 Simulation::Simulation(const Config& config, Snapshot initial, int threads)
-    : kinds_(step_kinds()),
+    : kinds_(run_kinds(listed_modules(config))),
       sph_kinds_{kinds_.find("density"), kinds_.find("ghost"), kinds_.find("force"),
                  kinds_.find("limiter")},
       state_(std::move(initial)),
@@ -37,6 +38,7 @@ Simulation::Simulation(const Config& config, Snapshot initial, int threads)
       domain_level_(static_cast<int>(config.integer("domain.level"))),
       memory_cap_(config.real("domain.memory_cap")),
       threads_(threads) {
+  born_from_.fill(std::numeric_limits<std::size_t>::max());
   MPI_Comm_rank(MPI_COMM_WORLD, &rank_);
   MPI_Comm_size(MPI_COMM_WORLD, &ranks_);
   // Not freed: MPI_Comm_free is collective, and a run that fails on one rank must not wait.
@@ -52,9 +54,16 @@ Simulation::Simulation(const Config& config, Snapshot initial, int threads)
                               .timeline = timeline_,
                               .cell_next_tick = cell_next_tick_,
                               .steps = steps_,
-                              .periodic_box = periodic_box_};
-  for (const ModuleEntry& entry : registered_modules()) {
-    if (!entry.wanted(config, facts)) {
+                              .periodic_box = periodic_box_,
+                              .births = births_};
+  const std::vector<bool> listed = listed_modules(config);
+  for (std::size_t m = 0; m < registered_modules().size(); ++m) {
+    const ModuleEntry& entry = registered_modules()[m];
+    const bool wanted = entry.wanted(config, facts);
+    if (wanted && !listed[m])
+      fail("internal: module {} is on but its kinds are not listed", entry.kinds().module);
+    if (!listed[m]) continue;  // not in the kinds table
+    if (!wanted) {
       module_of_table_.push_back(nullptr);
       continue;
     }
@@ -62,6 +71,7 @@ Simulation::Simulation(const Config& config, Snapshot initial, int threads)
     module_of_table_.push_back(modules_.back().get());
     if (auto* g = dynamic_cast<GravityModule*>(modules_.back().get())) gravity_ = &g->solver();
     if (auto* h = dynamic_cast<HydroModule*>(modules_.back().get())) hydro_ = &h->solver();
+    spawning_ = spawning_ || modules_.back()->spawns();
   }
   if (timeline_.bin_for(max_step_) < 0)
     config.fail_value("time.max_step", "is shorter than one tick of the timeline");
@@ -79,6 +89,18 @@ Simulation::Simulation(const Config& config, Snapshot initial, int threads)
   for (const Field f : {Field::electron_abundance, Field::neutral_hydrogen_abundance,
                         Field::star_formation_rate, Field::metallicity})
     state_.particles[Species::gas].drop(f);
+  // The gas's initial masses and spawn counts serve the births (a spawning module): its
+  // children's masses and IDs.
+  ParticleStore& gas_store = state_.particles[Species::gas];
+  if (!spawning_) {
+    gas_store.drop(Field::initial_mass);
+    gas_store.drop(Field::spawn_count);
+  } else {
+    const auto mass = gas_store.real(Field::masses);
+    const auto mass_at_start = gas_store.real(Field::initial_mass);
+    for (std::size_t i = 0; i < gas_store.size(); ++i)
+      if (!(mass_at_start[i] > 0.0)) mass_at_start[i] = mass[i];
+  }
   stable_keys_ = ranks_ > 1 && !gravity_;
   rebuild(true);
   if (hydro_ && guess_missing_smoothing_lengths(config.real("hydro.neighbours"))) rebuild(true);
@@ -197,6 +219,13 @@ StepReport Simulation::step_to(Tick tick, bool trace) {
   report.totals = {sum[0], sum[1], sum[2], {sum[3], sum[4], sum[5]}, sum[6], sum[8], sum[9]};
   report.active = static_cast<long long>(sum[7]);
   if (gravity_) report.totals.e_pot = potential_energy_row(report);
+  if (spawning_) {
+    // The births of the step (after the statistics, which were taken before them): then a
+    // rebuild before anything uses the cells again (the children sit outside every cell).
+    unsigned long long born = static_cast<unsigned long long>(apply_births()), all = 0;
+    MPI_Allreduce(&born, &all, 1, MPI_UNSIGNED_LONG_LONG, MPI_SUM, MPI_COMM_WORLD);
+    if (all > 0) rebuild(true);
+  }
   updates_ += report.active;
   report.wall_seconds =
       std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();

@@ -184,11 +184,7 @@ namespace {
 std::atomic<const KindTable*> installed{nullptr};
 }
 
-void install_kind_table(const KindTable& table) {
-  const KindTable* expected = nullptr;
-  if (!installed.compare_exchange_strong(expected, &table) && expected != &table)
-    internal("a second kinds table was installed");
-}
+void install_kind_table(const KindTable& table) { installed.store(&table); }
 
 const KindTable& kind_table() {
   const KindTable* table = installed.load();

@@ -420,6 +420,18 @@ def case_smoothing_length_cannot_converge(cwd):
     sph_run(cwd, None, "gas particle", "smoothing length", hydro=", neighbours: 600")
 
 
+def case_ids_too_large_for_births(cwd):
+    # With a module that spawns (the example module), every IC ID must be below 2^40.
+    def edit(f):
+        ids = f["PartType0/ParticleIDs"][...].astype(np.uint64)
+        ids[3] = np.uint64(2**40)
+        del f["PartType0/ParticleIDs"]
+        f["PartType0/ParticleIDs"] = ids
+    modified_ic(cwd, edit)
+    ic_run(cwd, "ic.hdf5", "file ic.hdf5", "ParticleIDs must be below 2^40 = 1099511627776",
+           "ID 1099511627776", extra="example_spawning: {enabled: true}\n")
+
+
 if __name__ == "__main__":
     name = sys.argv[1]
     cwd = workdir(name)

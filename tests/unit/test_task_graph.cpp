@@ -10,6 +10,7 @@
 #include "stardag/tasks/step_graph.hpp"
 #include "stardag/tasks/task_graph.hpp"
 #include "step_kinds_for_tests.hpp"
+#include "stardag/modules/registry.hpp"
 
 namespace stardag::tasks {
 namespace {
@@ -116,6 +117,28 @@ TEST(StepGraph, WithSphEveryDependencyHoldsAndNoCycle) {
     const auto missing = missing_dependencies(g);
     EXPECT_TRUE(missing.empty()) << missing.size() << " missing, e.g. " << missing.front();
   }
+}
+
+// The example spawning module (listed only in runs that turn it on, ModuleEntry::listed): its
+// kind sits at after_kick2, and with SPH (and gravity) every dependency holds, on one rank
+// and with copies.
+TEST(StepGraph, WithTheExampleSpawningModuleEveryDependencyHolds) {
+  const KindTable& table = ::stardag::run_kinds({true, true, true});
+  EXPECT_LT(table.info(table.engine().kick2).phase, table.info(table.find("example_spawn")).phase);
+  EXPECT_LT(table.info(table.find("example_spawn")).phase,
+            table.info(table.engine().statistics).phase);
+  for (const bool gravity : {false, true}) {
+    Profiler profiler;
+    TaskGraph g(profiler);
+    StepGraphOptions o;
+    for (const std::string& module : table.modules())
+      o.modules_on.push_back(module == "gravity" ? gravity : true);
+    build_step_graph(g, 6, table, o, no_work, no_message);
+    EXPECT_EQ(g.size(), gravity ? 6u * 12u + 5u : 6u * 10u + 4u);
+    const auto missing = missing_dependencies(g);
+    EXPECT_TRUE(missing.empty()) << missing.size() << " missing, e.g. " << missing.front();
+  }
+  ::stardag::step_kinds();  // the default table back for the other tests
 }
 
 // A rank's graph with copies of two other ranks' cells: the exchange nodes must order every

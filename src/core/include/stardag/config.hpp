@@ -36,6 +36,10 @@ struct KeySpec {
   std::vector<std::string_view> choices{};
   bool required = false;       // must be given (checked by the code that needs it)
   std::string_view derived{};  // how the default is derived when there is no literal one
+  // Non-empty: a boolean key (a module's `enabled`); this key is written to used_config.yaml
+  // and the snapshots' /Parameters only when that one is true, so that runs without a module
+  // added later write what they wrote before it existed.
+  std::string_view written_when{};
 };
 
 // A built-in initial-condition problem: its name, what it sets up, and its parameters

@@ -55,6 +55,8 @@ enum class Field : int {
   woken_at,              // tick whose limiter last shortened the gas particle's step (-1: none)
   order_key,             // internal: the Peano-Hilbert key the particles are sorted by (see
                          // Simulation::rebuild: made afresh only where a one-rank run would)
+  initial_mass,          // a star's mass at birth; a gas particle's mass in the ICs (births)
+  spawn_count,           // internal: how many particles a gas particle has spawned (births)
   count_                 // number of fields, keep last
 };
 inline constexpr int kNumFields = static_cast<int>(Field::count_);
@@ -153,6 +155,9 @@ class ParticleStore {
                             std::span<const Field> fields) const;
   // Append the particles of another store of the same species.
   void append(const ParticleStore& other);
+  // Append one particle of another store (of any species): its ID and the fields both carry;
+  // the others are zero. Returns its index here.
+  std::size_t append_copy(const ParticleStore& other, std::size_t i);
 
  private:
   static std::size_t index(Field f) { return static_cast<std::size_t>(f); }

@@ -22,6 +22,39 @@
 
 namespace stardag {
 
+// Births (docs/engine.md, "Births"): a task of top-level cell c records the particles born of
+// its cell's particles in the cell's own list, so it writes nothing outside its cell. After the
+// step's graph the engine applies the records in cell order, then record order, so the result
+// is the same for any number of threads: it appends each child to its species' store (a copy
+// of the parent's position, velocity, time bin and step, so the two are synchronised, with
+// StellarFormationTime = now and InitialMass = its mass), takes its mass from the parent, and
+// removes wholly converted parents; then it rebuilds (re-keys, re-sorts, new cells, every
+// module's on_rebuild) before any further use of the cells.
+struct BirthRecord {
+  Species parent_species = Species::gas;
+  std::size_t parent = 0;  // index in the parent's store (a particle of the recording cell)
+  Species child_species = Species::stars;
+  double mass = 0.0;  // moved from the parent to the child (ignored for a conversion)
+  // The child's spawn number n >= 1 (its ID is child_id(parent's ID, n): the module counts the
+  // parent's spawns, e.g. in Field::spawn_count); 0: the whole parent becomes a particle of
+  // child_species with its own ID and mass, and leaves its store.
+  std::int64_t spawn = 0;
+};
+
+class Births {
+ public:
+  // Only from a task of `cell` (per top-level cell of this rank).
+  void record(int cell, const BirthRecord& birth) {
+    per_cell_[static_cast<std::size_t>(cell)].push_back(birth);
+  }
+  // The engine's side: one list per top-level cell, emptied after each step.
+  std::vector<std::vector<BirthRecord>>& per_cell() { return per_cell_; }
+  const std::vector<std::vector<BirthRecord>>& per_cell() const { return per_cell_; }
+
+ private:
+  std::vector<std::vector<BirthRecord>> per_cell_;
+};
+
 // The engine's state a module reads (and, for its own cell's particles, writes). The references
 // stay valid for the run; what they refer to changes at rebuilds and steps.
 struct ModuleContext {
@@ -32,6 +65,7 @@ struct ModuleContext {
   const std::vector<Tick>& cell_next_tick;    // per top-level cell: the next tick a step ends
   const long long& steps;                     // steps completed (0 during the first)
   const std::array<double, 3>& periodic_box;  // zero for open boundaries
+  Births& births;                             // see BirthRecord
 };
 
 // What a rebuild made: the new cells and which of them are this rank's.
@@ -47,6 +81,9 @@ class Module {
   virtual ~Module() = default;
   // Its name in the kinds table (ModuleKinds::module) and in messages.
   virtual std::string_view name() const = 0;
+  // Whether it records births (BirthRecord); then the gas keeps its initial masses
+  // (Field::initial_mass) and spawn counts (Field::spawn_count), else they are freed.
+  virtual bool spawns() const { return false; }
 
   // Outside the graph (collectives allowed).
   virtual void on_rebuild(const RebuildInfo& rebuild) = 0;

@@ -128,6 +128,8 @@ class Simulation {
   // 0: no rebuild is due; 1: one that keeps the order keys; 2: one that makes them afresh
   // (the same on every rank).
   int rebuild_due() const;
+  // The step's birth records, in cell order then record order (births.cpp); returns how many.
+  std::size_t apply_births();
   // Hydro-only runs on several ranks (see stable_keys_): the cells a one-rank run would have
   // (made at each re-keying), which rank owns which particles of them, and how far each
   // cell's particles may have moved since, as the one-rank run bounds its own cells' motion.
@@ -201,6 +203,12 @@ class Simulation {
   // table's modules (null: off). The engine still reaches two of them directly, through
   // their solvers, for what the seam does not carry yet (docs/modules.md): the halo payloads,
   // the rebuild's allowance for h, first guesses of h, nominal costs and the run summary.
+  Births births_;  // per top-level cell, written by its tasks, applied after the graph
+  bool spawning_ = false;  // a module that is on records births
+  // Since the last rebuild: the stores' sizes before the first child was appended (children
+  // sit at the end, outside every cell), and the converted parents the rebuild removes.
+  std::array<std::size_t, kNumSpecies> born_from_{};
+  std::array<std::vector<std::size_t>, kNumSpecies> gone_;
   std::vector<std::unique_ptr<Module>> modules_;
   std::vector<Module*> module_of_table_;
   GravitySolver* gravity_ = nullptr;

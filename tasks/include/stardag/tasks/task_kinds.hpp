@@ -37,6 +37,7 @@ enum DataItem : std::uint64_t {
   kWakeUps = 1u << 15,             // the bins the limiter imposes on a cell's gas
   kInternalEnergy = 1u << 16,
   kPredictedEntropies = 1u << 17,  // gas entropies predicted to the current time
+  kBirths = 1u << 18,              // a cell's birth records and its gas's spawn counts
 };
 
 // What one task of a kind stands for.
@@ -124,9 +125,11 @@ class KindTable {
 // The named points of the step where modules attach kinds, in step order.
 std::span<const std::string_view> step_points();
 
-// The process-wide table (every module compiled in declares its kinds, whether a run turns it
-// on or not, so the table and the trace files' columns are the same for every run). Installed
-// once by the engine (install_kind_table) before any graph is built.
+// The process-wide table: the engine's kinds and those of the modules a run lists (gravity's
+// and SPH's in every run, whether it turns them on or not, so those columns of the trace files
+// are the same for every run; a module added since lists its kinds only in runs that turn it
+// on, see stardag/modules/registry.hpp). Installed by the engine (install_kind_table) before
+// any graph is built; a later run in the same process installs its own in its place.
 void install_kind_table(const KindTable& table);
 const KindTable& kind_table();
 inline std::span<const TaskKindInfo> task_kinds() { return kind_table().all(); }

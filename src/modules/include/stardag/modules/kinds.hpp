@@ -7,13 +7,14 @@ namespace stardag::modules {
 
 tasks::ModuleKinds hydro_kinds();
 tasks::ModuleKinds gravity_kinds();
+tasks::ModuleKinds example_spawning_kinds();
 
 }  // namespace stardag::modules
 
 namespace stardag {
 
-// The kinds table of the step with every module compiled in (the same for every run),
-// installed for the profiler and the trace writers on first use.
+// The kinds table of the step with the modules every run lists (gravity and SPH; see
+// ModuleEntry::listed), installed for the profiler and the trace writers on first use.
 const tasks::KindTable& step_kinds();
 
 }  // namespace stardag

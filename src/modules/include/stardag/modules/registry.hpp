@@ -22,10 +22,28 @@ struct ModuleEntry {
   // integrates for it.
   std::unique_ptr<Module> (*make)(const Config& config, const ModuleContext& context,
                                   Integrator& integrator);
+  // Null: the module's kinds are in every run's kinds table (gravity and SPH: their columns
+  // of the trace files are the same in every run). A module added since answers whether a
+  // run lists them (say, when its `enabled` key is true; `wanted` must imply it), so runs
+  // without it write the same trace files as before it existed.
+  bool (*listed)(const Config& config) = nullptr;
+  // Null: the module never spawns particles. Else whether, with this config, it may (then
+  // the ICs' IDs must leave room for the children's: stardag/birth_ids.hpp).
+  bool (*spawns)(const Config& config) = nullptr;
 };
 
 // In registration order: the order of their kinds at a shared point of the step, of their
 // hooks within one task, and of their statistics.
 std::span<const ModuleEntry> registered_modules();
+
+// Per registered module: whether this run lists its kinds (ModuleEntry::listed).
+std::vector<bool> listed_modules(const Config& config);
+
+// The kinds table of a run with these modules listed (one table per distinct list, made once),
+// installed as the process-wide table (tasks::install_kind_table).
+const tasks::KindTable& run_kinds(const std::vector<bool>& listed);
+
+// Whether a module the config turns on may spawn particles during the run.
+bool births_possible(const Config& config);
 
 }  // namespace stardag
