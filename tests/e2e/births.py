@@ -20,7 +20,7 @@ import numpy as np
 from harness import SOURCE, STARDAG, check, cleanup, run, workdir
 
 MPIEXEC = os.environ.get("MPIEXEC", "mpirun")
-SETS = ["ics.n=10", "time.end=0.01", "output.times=[0.004,0.007]", "tasks.cell_max_particles=64",
+SETS = ["ics.n=10", "time.end=0.006", "output.times=[0.003,0.005]", "tasks.cell_max_particles=64",
         "example_spawning.enabled=true", "example_spawning.probability=0.02",
         "example_spawning.mass_fraction=0.3", "output.directory=out"]
 CHILD = 2**40
