@@ -138,6 +138,13 @@ TEST(Config, ResolvedYamlHasEveryKeyAndReloads) {
   c.resolve("time.max_step", 0.02);
   const std::string text = c.resolved_yaml();
   for (const KeySpec& k : config_schema()) {
+    // Keys of a module added since the seam are written only when it is on (written_when).
+    if (!k.written_when.empty()) {
+      EXPECT_FALSE(c.boolean(std::string(k.written_when))) << k.path;
+      EXPECT_EQ(text.find(std::string(k.path.substr(0, k.path.find('.'))) + ":"), std::string::npos)
+          << k.path;
+      continue;
+    }
     const std::string key(k.path.substr(k.path.find('.') + 1));
     EXPECT_NE(text.find(key + ":"), std::string::npos) << k.path;
   }

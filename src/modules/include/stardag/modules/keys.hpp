@@ -8,5 +8,6 @@ namespace stardag::modules {
 
 std::span<const KeySpec> hydro_keys();
 std::span<const KeySpec> gravity_keys();
+std::span<const KeySpec> example_spawning_keys();
 
 }  // namespace stardag::modules
