@@ -73,9 +73,10 @@ constexpr FieldInfo kFieldTable[] = {
     {Field::order_key, "OrderKey", ValueType::integer, 1, kAllSpeciesMask, OutputRule::never, false,
      kNone, "Peano-Hilbert key the stores are sorted by, from the position at the last re-keying"},
     {Field::initial_mass, "InitialMass", ValueType::real, 1, kGas | kStars, OutputRule::physics,
-     false, kMass, "mass at birth (stars); mass in the initial conditions (gas, with births)"},
+     false, kMass, "mass at birth (stars); mass in the initial conditions (gas, with births)",
+     kGas},
     {Field::spawn_count, "SpawnCount", ValueType::integer, 1, kGas, OutputRule::never, false, kNone,
-     "how many particles the gas particle has spawned (its children's IDs: birth_ids.hpp)"},
+     "how many particles the gas particle has spawned (its children's IDs: birth_ids.hpp)", kGas},
 };
 static_assert(std::size(kFieldTable) == kNumFields, "one registry line per Field");
 
@@ -96,7 +97,27 @@ std::string_view species_name(Species s) {
 const FieldInfo& field_info(Field f) { return kFieldTable[static_cast<int>(f)]; }
 std::span<const FieldInfo> all_fields() { return kFieldTable; }
 
-ParticleStore::ParticleStore(Species species) : species_(species) {}
+ParticleStore::ParticleStore(Species species) : species_(species) {
+  for (const FieldInfo& info : kFieldTable)
+    if (info.on_request & species_bit(species)) dropped_ |= std::uint64_t{1} << index(info.field);
+}
+
+ParticleStore ParticleStore::empty_like() const {
+  ParticleStore out(species_);
+  out.dropped_ = dropped_;
+  return out;
+}
+
+void ParticleStore::request(Field f) {
+  const FieldInfo& info = field_info(f);
+  if ((info.species & species_bit(species_)) == 0 || has(f)) return;
+  dropped_ &= ~(std::uint64_t{1} << index(f));
+  const std::size_t n = size_ * static_cast<std::size_t>(info.components);
+  if (info.type == ValueType::integer)
+    integer_[index(f)].assign(n, 0);
+  else
+    real_[index(f)].assign(n, 0.0);
+}
 
 bool ParticleStore::has(Field f) const {
   return (field_info(f).species & species_bit(species_)) != 0 && !((dropped_ >> index(f)) & 1u);

@@ -45,7 +45,7 @@ ParticleStore exchange_particles(const ParticleStore& store,
   MPI_Alltoall(send_counts.data(), 1, MPI_INT, receive_counts.data(), 1, MPI_INT, comm);
   const std::size_t received =
       std::accumulate(receive_counts.begin(), receive_counts.end(), std::size_t{0});
-  ParticleStore incoming(store.species());
+  ParticleStore incoming = store.empty_like();
   incoming.resize(received);
   for (const FieldInfo& info : all_fields()) {
     if (!store.has(info.field)) continue;

@@ -95,16 +95,14 @@ Simulation::Simulation(const Config& config, Snapshot initial, int threads)
                         Field::star_formation_rate, Field::metallicity})
     state_.particles[Species::gas].drop(f);
   // The gas's initial masses and spawn counts serve the births (a spawning module): its
-  // children's masses and IDs.
-  ParticleStore& gas_store = state_.particles[Species::gas];
-  if (!spawning_) {
-    gas_store.drop(Field::initial_mass);
-    gas_store.drop(Field::spawn_count);
-  } else {
+  // children's masses and IDs. Columns on request: runs without births never allocate them.
+  if (spawning_) {
+    ParticleStore& gas_store = state_.particles[Species::gas];
+    gas_store.request(Field::initial_mass);
+    gas_store.request(Field::spawn_count);
     const auto mass = gas_store.real(Field::masses);
     const auto mass_at_start = gas_store.real(Field::initial_mass);
-    for (std::size_t i = 0; i < gas_store.size(); ++i)
-      if (!(mass_at_start[i] > 0.0)) mass_at_start[i] = mass[i];
+    for (std::size_t i = 0; i < gas_store.size(); ++i) mass_at_start[i] = mass[i];
   }
   stable_keys_ = ranks_ > 1 && !gravity_;
   rebuild(true);

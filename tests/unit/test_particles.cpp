@@ -162,3 +162,30 @@ TEST(Kinematics, WrapIsHalfOpen) {
 
 }  // namespace
 }  // namespace stardag
+
+namespace stardag {
+namespace {
+
+// Columns on request (FieldInfo::on_request) cost nothing until a run asks for them, and a
+// store made like another (where particles are received) has exactly its columns.
+TEST(ParticleStore, ColumnsOnRequestAreAbsentUntilRequestedAndKeptByEmptyLike) {
+  ParticleStore gas(Species::gas);
+  gas.resize(5);
+  EXPECT_FALSE(gas.has(Field::spawn_count));
+  EXPECT_FALSE(gas.has(Field::initial_mass));
+  EXPECT_FALSE(gas.empty_like().has(Field::spawn_count));
+  gas.request(Field::spawn_count);
+  ASSERT_TRUE(gas.has(Field::spawn_count));
+  EXPECT_EQ(gas.integer(Field::spawn_count).size(), 5u);
+  for (const std::int64_t n : gas.integer(Field::spawn_count)) EXPECT_EQ(n, 0);
+  ParticleStore like = gas.empty_like();
+  EXPECT_TRUE(like.has(Field::spawn_count));
+  EXPECT_FALSE(like.has(Field::initial_mass));
+  like.resize(3);
+  EXPECT_EQ(like.integer(Field::spawn_count).size(), 3u);
+  // Stars carry their initial mass always.
+  EXPECT_TRUE(ParticleStore(Species::stars).has(Field::initial_mass));
+}
+
+}  // namespace
+}  // namespace stardag

@@ -98,6 +98,9 @@ struct FieldInfo {
   bool required_in_ics;  // an IC without it is rejected (for the species that carry it)
   UnitDims dims;
   std::string_view description;
+  // Species whose column exists only once a run asks for it (ParticleStore::request): not
+  // allocated by readers and generators, so a run that does not need it never pays for it.
+  unsigned on_request = 0;
 };
 
 const FieldInfo& field_info(Field f);
@@ -117,6 +120,12 @@ class ParticleStore {
   // Frees a column the run has no use for: has(f) is false from then on, so that no copy,
   // sort or exchange keeps it.
   void drop(Field f);
+  // Makes a column the species carries on request (FieldInfo::on_request), or one dropped,
+  // exist again, zero-filled.
+  void request(Field f);
+  // An empty store of the same species with the same columns (those dropped or not yet
+  // requested stay absent): where particles of this one are gathered or received.
+  ParticleStore empty_like() const;
 
   // Inline: the per-particle loops of the step (drift, kicks, statistics) call these for
   // every particle. Asserts that the species has the field and that it is of the type.
