@@ -1,7 +1,10 @@
 #include "stardag/particles.hpp"
 
 #include <algorithm>
+#include <atomic>
 #include <cassert>
+#include <stdexcept>
+#include <string>
 
 namespace stardag {
 namespace {
@@ -94,11 +97,46 @@ std::string_view species_name(Species s) {
   return names[static_cast<int>(s)];
 }
 
-const FieldInfo& field_info(Field f) { return kFieldTable[static_cast<int>(f)]; }
-std::span<const FieldInfo> all_fields() { return kFieldTable; }
+namespace {
+
+// The engine's table and the modules' fields after it; closed once the first store exists (a
+// store made before a field would not know to leave its column out).
+std::vector<FieldInfo>& field_registry() {
+  static std::vector<FieldInfo> fields(std::begin(kFieldTable), std::end(kFieldTable));
+  return fields;
+}
+std::atomic<bool> registry_closed{false};
+
+}  // namespace
+
+const FieldInfo& field_info(Field f) { return field_registry()[static_cast<std::size_t>(f)]; }
+std::span<const FieldInfo> all_fields() { return field_registry(); }
+
+Field register_field(FieldInfo info) {
+  std::vector<FieldInfo>& fields = field_registry();
+  const std::string name(info.name);
+  if (registry_closed.load())
+    throw std::logic_error("internal: field " + name + " registered after particle stores exist");
+  for (const FieldInfo& f : fields)
+    if (f.name == info.name)
+      throw std::logic_error("internal: field " + name + " registered twice");
+  if (fields.size() >= static_cast<std::size_t>(kMaxFields))
+    throw std::logic_error("internal: no room for field " + name);
+  info.field = static_cast<Field>(fields.size());
+  info.on_request = info.species;
+  fields.push_back(info);
+  return info.field;
+}
+
+Field field_named(std::string_view name) {
+  for (const FieldInfo& f : field_registry())
+    if (f.name == name) return f.field;
+  throw std::logic_error("internal: no field named " + std::string(name));
+}
 
 ParticleStore::ParticleStore(Species species) : species_(species) {
-  for (const FieldInfo& info : kFieldTable)
+  registry_closed.store(true);
+  for (const FieldInfo& info : all_fields())
     if (info.on_request & species_bit(species)) dropped_ |= std::uint64_t{1} << index(info.field);
 }
 
@@ -131,7 +169,7 @@ void ParticleStore::drop(Field f) {
 
 void ParticleStore::resize(std::size_t n) {
   size_ = n;
-  for (const FieldInfo& info : kFieldTable) {
+  for (const FieldInfo& info : all_fields()) {
     if (!has(info.field)) continue;
     if (info.type == ValueType::id)
       ids_.resize(n);
@@ -153,7 +191,7 @@ void ParticleStore::select(std::span<const std::size_t> order) {
   std::vector<std::uint64_t> new_ids(n);
   for (std::size_t j = 0; j < n; ++j) new_ids[j] = ids_[order[j]];
   ids_.swap(new_ids);
-  for (const FieldInfo& info : kFieldTable) {
+  for (const FieldInfo& info : all_fields()) {
     if (!has(info.field) || info.type != ValueType::integer) continue;
     auto& column = integer_[index(info.field)];
     // A fresh column each time, as below: a scratch buffer swapped from column to column
@@ -162,7 +200,7 @@ void ParticleStore::select(std::span<const std::size_t> order) {
     for (std::size_t j = 0; j < n; ++j) fresh[j] = column[order[j]];
     column.swap(fresh);
   }
-  for (const FieldInfo& info : kFieldTable) {
+  for (const FieldInfo& info : all_fields()) {
     if (!has(info.field) || info.type != ValueType::real) continue;
     auto& column = real_[index(info.field)];
     const int c = info.components;
@@ -179,7 +217,7 @@ void ParticleStore::select(std::span<const std::size_t> order) {
 
 ParticleStore ParticleStore::output_copy(std::span<const std::size_t> order) const {
   std::vector<Field> fields;
-  for (const FieldInfo& info : kFieldTable)
+  for (const FieldInfo& info : all_fields())
     if (info.output != OutputRule::never) fields.push_back(info.field);
   return output_copy(order, fields);
 }
@@ -212,7 +250,7 @@ ParticleStore ParticleStore::output_copy(std::span<const std::size_t> order,
 void ParticleStore::append(const ParticleStore& other) {
   assert(other.species_ == species_);
   ids_.insert(ids_.end(), other.ids_.begin(), other.ids_.end());
-  for (const FieldInfo& info : kFieldTable) {
+  for (const FieldInfo& info : all_fields()) {
     if (!has(info.field) || info.type != ValueType::integer) continue;
     auto& column = integer_[index(info.field)];
     const auto& more = other.integer_[index(info.field)];
@@ -221,7 +259,7 @@ void ParticleStore::append(const ParticleStore& other) {
     else
       column.insert(column.end(), more.begin(), more.end());
   }
-  for (const FieldInfo& info : kFieldTable) {
+  for (const FieldInfo& info : all_fields()) {
     if (!has(info.field) || info.type != ValueType::real) continue;
     auto& column = real_[index(info.field)];
     const auto& more = other.real_[index(info.field)];
@@ -237,7 +275,7 @@ std::size_t ParticleStore::append_copy(const ParticleStore& other, std::size_t i
   const std::size_t j = size_;
   resize(size_ + 1);
   ids_[j] = other.ids_[i];
-  for (const FieldInfo& info : kFieldTable) {
+  for (const FieldInfo& info : all_fields()) {
     if (!has(info.field) || !other.has(info.field) || info.type == ValueType::id) continue;
     const auto c = static_cast<std::size_t>(info.components);
     if (info.type == ValueType::integer)

@@ -67,6 +67,10 @@ Simulation::Simulation(const Config& config, Snapshot initial, int threads)
       module_of_table_.push_back(nullptr);
       continue;
     }
+    // The module's own fields exist only in the runs that turn it on.
+    if (entry.fields)
+      for (const FieldInfo& f : entry.fields())
+        for (ParticleStore& store : state_.particles.stores) store.request(field_named(f.name));
     modules_.push_back(entry.make(config, context, integrator_));
     module_of_table_.push_back(modules_.back().get());
     if (auto* g = dynamic_cast<GravityModule*>(modules_.back().get())) gravity_ = &g->solver();

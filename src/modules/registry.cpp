@@ -42,7 +42,11 @@ const tasks::KindTable& run_kinds(const std::vector<bool>& listed) {
 void install_modules() {
   static const bool installed = [] {
     std::vector<std::span<const KeySpec>> sections;
-    for (const ModuleEntry& m : registered_modules()) sections.push_back(m.keys());
+    for (const ModuleEntry& m : registered_modules()) {
+      sections.push_back(m.keys());
+      if (m.fields)
+        for (const FieldInfo& f : m.fields()) register_field(f);
+    }
     install_module_keys(sections);
     step_kinds();
     return true;

@@ -147,6 +147,17 @@ def case_mass(cwd):
     stars = load(snapshots[-1])["PartType4"]
     check(np.all(stars["InitialMass"] > 0) and np.all(stars["StellarFormationTime"] > 0),
           "stars without InitialMass or StellarFormationTime")
+    # The module's own field (a column only runs with the module have): what each gas particle
+    # gave to its children and what it keeps add up to its initial mass.
+    gas = load(snapshots[-1])["PartType0"]
+    check("ExampleSpawnedMass" in gas, "no ExampleSpawnedMass with the example module on")
+    given, kept, initial = gas["ExampleSpawnedMass"], gas["Masses"], gas["InitialMass"]
+    check(np.any(given > 0), "no gas particle gave mass to a child")
+    worst_gas = float(np.max(np.abs(given + kept - initial) / initial))
+    check(worst_gas <= 1e-14, f"gas: spawned + kept differs from InitialMass by {worst_gas:.3g}")
+    plain = stardag(cwd / "plain", 1, 1, ["example_spawning.enabled=false"])
+    check("ExampleSpawnedMass" not in load(last(plain))["PartType0"],
+          "ExampleSpawnedMass written by a run without the example module")
     rows = [l.split(",") for l in (out / "statistics.csv").read_text().splitlines()]
     column = rows[0].index("mass")
     masses = [float(r[column]) for r in rows[1:]]

@@ -189,3 +189,33 @@ TEST(ParticleStore, ColumnsOnRequestAreAbsentUntilRequestedAndKeptByEmptyLike) {
 
 }  // namespace
 }  // namespace stardag
+
+namespace stardag {
+namespace {
+
+// A module's field: found by its name, on request for every species that carries it; a name
+// taken twice or a registration once stores exist is an internal error.
+TEST(ParticleStore, ModuleFieldsAreOnRequestAndRegisteredOnlyBeforeStoresExist) {
+  const Field spawned = field_named("ExampleSpawnedMass");  // the example module's
+  EXPECT_GE(static_cast<int>(spawned), kNumFields);
+  ParticleStore gas(Species::gas);
+  gas.resize(4);
+  EXPECT_FALSE(gas.has(spawned));
+  gas.request(spawned);
+  EXPECT_EQ(gas.real(spawned).size(), 4u);
+  EXPECT_FALSE(ParticleStore(Species::dark_matter).has(spawned));
+  FieldInfo late = field_info(spawned);
+  late.name = "LateField";
+  try {
+    register_field(late);
+    FAIL() << "a field registered after stores exist was accepted";
+  } catch (const std::logic_error& e) {
+    EXPECT_NE(std::string(e.what()).find("internal: field LateField registered after"),
+              std::string::npos)
+        << e.what();
+  }
+  EXPECT_THROW(field_named("NoSuchField"), std::logic_error);
+}
+
+}  // namespace
+}  // namespace stardag

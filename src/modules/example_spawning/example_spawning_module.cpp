@@ -12,7 +12,23 @@ namespace stardag {
 ExampleSpawningModule::ExampleSpawningModule(const Config& config, const ModuleContext& context)
     : context_(context),
       probability_(config.real("example_spawning.probability")),
-      mass_fraction_(config.real("example_spawning.mass_fraction")) {}
+      mass_fraction_(config.real("example_spawning.mass_fraction")),
+      spawned_mass_(field_named("ExampleSpawnedMass")) {}
+
+// Its one field: a module's own column, allocated and written only when the module is on.
+std::span<const FieldInfo> example_spawning_fields() {
+  static const FieldInfo fields[] = {
+      {.field = Field{},
+       .name = "ExampleSpawnedMass",
+       .type = ValueType::real,
+       .components = 1,
+       .species = kGas,
+       .output = OutputRule::always,
+       .required_in_ics = false,
+       .dims = {.length = 0, .mass = 1, .velocity = 0},
+       .description = "mass the gas particle gave to its children (the example module)"}};
+  return fields;
+}
 
 tasks::TaskGraph::Body ExampleSpawningModule::make_body(tasks::TaskKind, std::string_view,
                                                         int cell) {
@@ -32,6 +48,7 @@ std::uint64_t ExampleSpawningModule::spawn_in_cell(int cell) {
   const auto mass = gas.real(Field::masses);
   const auto initial = gas.real(Field::initial_mass);
   auto spawned = gas.integer(Field::spawn_count);
+  auto given = gas.real(spawned_mass_);
   const auto tick = static_cast<std::uint64_t>(integrator.now());
   std::uint64_t drawn = 0;
   for (std::size_t i = c.begin[g]; i < c.end[g]; ++i) {
@@ -48,7 +65,10 @@ std::uint64_t ExampleSpawningModule::spawn_in_cell(int cell) {
                       .spawn = 0};
     // What the parent would keep; below one child's mass (with a margin for the rounding of
     // the earlier subtractions) it becomes a star whole instead.
-    if (mass[i] - child >= (1.0 - 1e-9) * child) birth.spawn = ++spawned[i];
+    if (mass[i] - child >= (1.0 - 1e-9) * child) {
+      birth.spawn = ++spawned[i];
+      given[i] += child;  // what the parent keeps then adds up to its initial mass
+    }
     context_.births.record(cell, birth);
   }
   return drawn;
@@ -67,6 +87,7 @@ ModuleEntry example_spawning_module() {
         return std::make_unique<ExampleSpawningModule>(config, context);
       },
       .listed = [](const Config& config) { return config.boolean("example_spawning.enabled"); },
+      .fields = example_spawning_fields,
       .spawns = [](const Config& config) { return config.boolean("example_spawning.enabled"); }};
 }
 

@@ -59,7 +59,9 @@ enum class Field : int {
   spawn_count,           // internal: how many particles a gas particle has spawned (births)
   count_                 // number of fields, keep last
 };
-inline constexpr int kNumFields = static_cast<int>(Field::count_);
+inline constexpr int kNumFields = static_cast<int>(Field::count_);  // the engine's own
+// Room for the fields physics modules register (register_field) after the engine's own.
+inline constexpr int kMaxFields = 64;
 
 enum class ValueType { real, id, integer };
 
@@ -104,7 +106,15 @@ struct FieldInfo {
 };
 
 const FieldInfo& field_info(Field f);
+// The engine's fields, then those the modules registered, in registration order.
 std::span<const FieldInfo> all_fields();
+// A physics module's field (install_modules registers them before any store exists): its
+// column exists only where the module requests it (on request for every species that carries
+// it), so runs without the module neither allocate nor write it. Throws std::logic_error for a
+// name already taken, no room left, or a registration after the first store was made.
+Field register_field(FieldInfo info);
+// The field whose dataset name is `name`; std::logic_error when there is none.
+Field field_named(std::string_view name);
 
 // One species' particles. Every field the species carries is a contiguous column of
 // size() * components values (components interleaved per particle).
@@ -173,9 +183,9 @@ class ParticleStore {
   Species species_;
   std::size_t size_ = 0;
   std::uint64_t dropped_ = 0;  // bit per Field
-  static_assert(kNumFields <= 64);
-  std::array<std::vector<double>, kNumFields> real_;
-  std::array<std::vector<std::int64_t>, kNumFields> integer_;
+  static_assert(kMaxFields <= 64 && kNumFields <= kMaxFields);
+  std::array<std::vector<double>, kMaxFields> real_;
+  std::array<std::vector<std::int64_t>, kMaxFields> integer_;
   std::vector<std::uint64_t> ids_;
 };
 

@@ -36,6 +36,7 @@ class ExampleSpawningModule final : public Module {
   ModuleContext context_;
   double probability_;
   double mass_fraction_;
+  Field spawned_mass_;  // its own column (ExampleSpawnedMass)
 };
 
 // Its entry in the registry (kinds, when on, how it is made; listed only when on).

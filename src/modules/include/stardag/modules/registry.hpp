@@ -29,6 +29,10 @@ struct ModuleEntry {
   // run lists them (say, when its `enabled` key is true; `wanted` must imply it), so runs
   // without it write the same trace files as before it existed.
   bool (*listed)(const Config& config) = nullptr;
+  // Null: no particle fields of its own. Else its fields (FieldInfo without `field`, which
+  // registration assigns): registered by install_modules, allocated in the runs that turn the
+  // module on, written to snapshots by their output rule.
+  std::span<const FieldInfo> (*fields)() = nullptr;
   // Null: the module never spawns particles. Else whether, with this config, it may (then
   // the ICs' IDs must leave room for the children's: stardag/birth_ids.hpp).
   bool (*spawns)(const Config& config) = nullptr;
