@@ -11,13 +11,15 @@ namespace stardag::io {
 
 // Rows go to the hidden partial file and are flushed as they come, so a running (or crashed)
 // job's progress can be read there; the file takes its final name when the writer closes.
-StatisticsWriter::StatisticsWriter(const std::string& path)
-    : path_(path), partial_(partial_path(path).string()) {
+StatisticsWriter::StatisticsWriter(const std::string& path,
+                                   const std::vector<std::string>& extra_columns)
+    : path_(path), partial_(partial_path(path).string()), extra_(extra_columns.size()) {
   file_ = std::fopen(partial_.c_str(), "w");
   if (!file_) fail("cannot write {}: {}", partial_, std::strerror(errno));
-  std::fprintf(file_,
-               "step,time,dt,e_kin,e_therm,e_pot,e_tot,mom_x,mom_y,mom_z,mass,active,"
-               "wall_seconds\n");
+  std::string header =
+      "step,time,dt,e_kin,e_therm,e_pot,e_tot,mom_x,mom_y,mom_z,mass,active,wall_seconds";
+  for (const std::string& column : extra_columns) header += "," + column;
+  std::fprintf(file_, "%s\n", header.c_str());
   std::fflush(file_);
 }
 
@@ -34,10 +36,13 @@ StatisticsWriter::~StatisticsWriter() {
 }
 
 void StatisticsWriter::write(const StepStatistics& r) {
-  std::fprintf(file_,
-               "%lld,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%lld,%.6g\n",
+  std::fprintf(file_, "%lld,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%lld,%.6g",
                r.step, r.time, r.dt, r.e_kin, r.e_therm, r.e_pot, r.e_tot(), r.momentum[0],
                r.momentum[1], r.momentum[2], r.mass, r.active, r.wall_seconds);
+  if (r.extra.size() != extra_)
+    fail("internal: a statistics row with {} module columns for {}", r.extra.size(), extra_);
+  for (const double value : r.extra) std::fprintf(file_, ",%.17g", value);
+  std::fputc('\n', file_);
   if (std::fflush(file_) != 0) fail("cannot write {}: {}", partial_, std::strerror(errno));
   ++rows_;
 }

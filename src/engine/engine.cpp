@@ -469,16 +469,16 @@ void run(const RunOptions& options) {
   snapshot_options.physics = births_possible(config);
   snapshot_options.parameters = config.resolved_flat();
   SnapshotSeries snapshots(out_dir, snapshot_options);
-  const bool write_statistics = config.boolean("output.statistics");
-  std::optional<io::StatisticsWriter> statistics;  // on rank 0
-  if (write_statistics)
-    io::on_rank_zero(MPI_COMM_WORLD,
-                     [&] { statistics.emplace((out_dir / "statistics.csv").string()); });
-
   const double begin = config.real("time.begin");
   const double end = config.real("time.end");
 
   Simulation simulation(config, std::move(snapshot), threads);
+  const bool write_statistics = config.boolean("output.statistics");
+  std::optional<io::StatisticsWriter> statistics;  // on rank 0
+  if (write_statistics)
+    io::on_rank_zero(MPI_COMM_WORLD, [&] {
+      statistics.emplace((out_dir / "statistics.csv").string(), simulation.statistics_columns());
+    });
   TaskTraceOutput traces(out_dir / "tasks", config.every("output.task_trace"));
   const Timeline& timeline = simulation.timeline();
   // The start snapshot holds the initial conditions as given, with the accelerations of the
@@ -508,9 +508,14 @@ void run(const RunOptions& options) {
     }
     if (write_statistics)
       io::on_rank_zero(MPI_COMM_WORLD, [&] {
-        statistics->write({report.step, report.time, report.dt, report.totals.e_kin,
-                           report.totals.e_therm, report.totals.e_pot, report.totals.momentum,
-                           report.totals.mass, report.active, report.wall_seconds});
+        const auto& module = report.totals.module;
+        statistics->write(
+            {report.step, report.time, report.dt, report.totals.e_kin, report.totals.e_therm,
+             report.totals.e_pot, report.totals.momentum, report.totals.mass, report.active,
+             report.wall_seconds,
+             std::vector<double>(module.begin(),
+                                 module.begin() + static_cast<std::ptrdiff_t>(
+                                                      simulation.statistics_columns().size()))});
       });
     while (next_output < outputs.size() &&
            timeline.tick_of(outputs[next_output]) <= simulation.now()) {

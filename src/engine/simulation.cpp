@@ -77,6 +77,14 @@ Simulation::Simulation(const Config& config, Snapshot initial, int threads)
     if (auto* h = dynamic_cast<HydroModule*>(modules_.back().get())) hydro_ = &h->solver();
     spawning_ = spawning_ || modules_.back()->spawns();
   }
+  for (const auto& module : modules_) {
+    module->statistics_offset = static_cast<int>(statistics_columns_.size());
+    for (std::string& column : module->statistics_columns())
+      statistics_columns_.push_back(std::move(column));
+  }
+  if (statistics_columns_.size() > static_cast<std::size_t>(Totals::kMaxModuleColumns))
+    fail("internal: the modules declare {} statistics columns, room for {}",
+         statistics_columns_.size(), Totals::kMaxModuleColumns);
   for (const tasks::TaskKindInfo& info : kinds_.all()) {
     const bool on = info.module < 0 || module_of_table_[static_cast<std::size_t>(info.module)];
     if (on && info.per == tasks::Per::peer && info.name.starts_with("import_"))
@@ -200,6 +208,7 @@ StepReport Simulation::step_to(Tick tick, bool trace) {
     local.mass += t.mass;
     local.gravity_power += t.gravity_power;
     local.particles += t.particles;
+    for (std::size_t k = 0; k < statistics_columns_.size(); ++k) local.module[k] += t.module[k];
     active += static_cast<long long>(cell_active_[c]);
     for (int k = 0; k < 4; ++k)
       sph_task_seconds_[k] += cell_seconds_[static_cast<std::size_t>(sph_kinds_[k])][c];
@@ -217,13 +226,18 @@ StepReport Simulation::step_to(Tick tick, bool trace) {
       hydro_work_.iterations_in_ghost += w.iterations_in_ghost;
     }
   }
-  double send[10] = {
+  std::vector<double> send = {
       local.e_kin,         local.e_therm,     local.e_pot, local.momentum[0],
       local.momentum[1],   local.momentum[2], local.mass,  static_cast<double>(active),
       local.gravity_power, local.particles};
-  double sum[10];
-  MPI_Allreduce(send, sum, 10, MPI_DOUBLE, MPI_SUM, MPI_COMM_WORLD);
+  const std::size_t engine_sums = send.size();
+  for (std::size_t k = 0; k < statistics_columns_.size(); ++k) send.push_back(local.module[k]);
+  std::vector<double> sum(send.size());
+  MPI_Allreduce(send.data(), sum.data(), static_cast<int>(send.size()), MPI_DOUBLE, MPI_SUM,
+                MPI_COMM_WORLD);
   report.totals = {sum[0], sum[1], sum[2], {sum[3], sum[4], sum[5]}, sum[6], sum[8], sum[9]};
+  for (std::size_t k = 0; k < statistics_columns_.size(); ++k)
+    report.totals.module[k] = sum[engine_sums + k];
   report.active = static_cast<long long>(sum[7]);
   if (gravity_) report.totals.e_pot = potential_energy_row(report);
   if (spawning_) {

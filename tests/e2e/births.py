@@ -163,6 +163,15 @@ def case_mass(cwd):
     masses = [float(r[column]) for r in rows[1:]]
     worst = max(abs(m - masses[0]) for m in masses) / masses[0]
     check(worst <= 1e-14, f"statistics.csv mass varies by {worst:.3g}")
+    # The module's statistics column: one birth recorded per star of the last snapshot (every
+    # step's births are applied before the next snapshot; the last step's before the last).
+    births = rows[0].index("example_births")
+    recorded = sum(float(r[births]) for r in rows[1:])
+    check(recorded == len(stars["Masses"]),
+          f"statistics.csv example_births sum to {recorded}, the last snapshot has "
+          f"{len(stars['Masses'])} stars")
+    check("example_births" not in (plain / "statistics.csv").read_text().splitlines()[0],
+          "a run without the example module has its statistics column")
     print(f"ok: mass conserved to {worst:.2g} (statistics.csv) over {len(masses)} steps and in "
           f"{len(snapshots)} snapshots; {len(stars['Masses'])} stars")
 

@@ -11,7 +11,8 @@ ModuleKinds example_spawning_kinds() {
   // After the closing kicks, when the particles whose step ends are synchronised; before the
   // new time steps, which change which particles are active (the task reads their bins). It
   // writes only its cell's birth records and its gas's spawn counts (kBirths): the engine
-  // applies the records after the graph, so no other task sees them.
+  // applies the records after the graph, so no other task sees them. Its hook in the
+  // statistics task reads the count of the cell's records: it comes before that task.
   m.kinds.push_back({.name = "example_spawn",
                      .description = "example module: each active gas particle of the cell spawns "
                                     "a star with example_spawning.probability (recorded; the "
@@ -20,7 +21,7 @@ ModuleKinds example_spawning_kinds() {
                      .reads = kTimeBins | kPositions,
                      .writes = kBirths,
                      .after = {"kick2"},
-                     .before = {"time_step"},
+                     .before = {"statistics", "time_step"},
                      .costs_particles = true});
   return m;
 }

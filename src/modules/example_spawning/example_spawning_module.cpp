@@ -35,7 +35,17 @@ tasks::TaskGraph::Body ExampleSpawningModule::make_body(tasks::TaskKind, std::st
   return [this, cell] { return spawn_in_cell(cell); };
 }
 
+void ExampleSpawningModule::on_rebuild(const RebuildInfo& rebuild) {
+  recorded_.assign(rebuild.cells.top_level.size(), 0.0);
+}
+
+void ExampleSpawningModule::add_statistics(int cell, Totals& totals) {
+  totals.module[static_cast<std::size_t>(statistics_offset)] +=
+      recorded_[static_cast<std::size_t>(cell)];
+}
+
 std::uint64_t ExampleSpawningModule::spawn_in_cell(int cell) {
+  recorded_[static_cast<std::size_t>(cell)] = 0.0;
   const Integrator& integrator = context_.integrator;
   // Not at the first step, of length zero (no time passed; the start snapshot, written after
   // it, shows the initial conditions).
@@ -70,6 +80,7 @@ std::uint64_t ExampleSpawningModule::spawn_in_cell(int cell) {
       given[i] += child;  // what the parent keeps then adds up to its initial mass
     }
     context_.births.record(cell, birth);
+    recorded_[static_cast<std::size_t>(cell)] += 1.0;
   }
   return drawn;
 }

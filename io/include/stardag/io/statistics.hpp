@@ -3,6 +3,7 @@
 #include <array>
 #include <cstdio>
 #include <string>
+#include <vector>
 
 namespace stardag::io {
 
@@ -17,12 +18,16 @@ struct StepStatistics {
   double mass = 0.0;
   long long active = 0;
   double wall_seconds = 0.0;
+  std::vector<double> extra{};  // the modules' columns, in the order the writer was given
   double e_tot() const { return e_kin + e_therm + e_pot; }
 };
 
 class StatisticsWriter {
  public:
-  explicit StatisticsWriter(const std::string& path);
+  // `extra_columns`: the modules' columns, after the engine's (none: the file is as it was
+  // before modules had columns).
+  explicit StatisticsWriter(const std::string& path,
+                            const std::vector<std::string>& extra_columns = {});
   ~StatisticsWriter();
   StatisticsWriter(const StatisticsWriter&) = delete;
   StatisticsWriter& operator=(const StatisticsWriter&) = delete;
@@ -32,6 +37,7 @@ class StatisticsWriter {
   std::FILE* file_ = nullptr;
   std::string path_, partial_;
   long long rows_ = 0;
+  std::size_t extra_ = 0;
 };
 
 }  // namespace stardag::io

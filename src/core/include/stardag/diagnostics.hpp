@@ -12,6 +12,9 @@ struct Totals {
   double mass = 0.0;
   double gravity_power = 0.0;  // sum of m a_grav . v: the potential energy falls at this rate
   double particles = 0.0;
+  // The modules' statistics columns (Module::statistics_columns), summed like the others.
+  static constexpr int kMaxModuleColumns = 8;
+  std::array<double, kMaxModuleColumns> module{};
 };
 
 }  // namespace stardag

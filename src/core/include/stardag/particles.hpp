@@ -1,7 +1,8 @@
 #pragma once
 // Structure-of-arrays particle stores, one per species, and the single field registry that
-// drives reading, writing and sorting. Adding a field is one line in kFieldTable
-// (particles.cpp) plus its enumerator below.
+// drives reading, writing and sorting. The engine's own fields are one line each in kFieldTable
+// (particles.cpp) plus an enumerator below; a physics module registers its own after them
+// (register_field, through its ModuleEntry: docs/modules.md).
 #include <array>
 #include <cassert>
 #include <cstdint>

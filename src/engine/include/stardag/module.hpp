@@ -11,6 +11,7 @@
 #include <cstdint>
 #include <limits>
 #include <span>
+#include <string>
 #include <string_view>
 #include <vector>
 
@@ -117,8 +118,13 @@ class Module {
   // drift(cell), after its particles drifted by `dt` (0 at the first step): the particles the
   // module touched (for the nominal work).
   virtual std::uint64_t after_drift(int /*cell*/, double /*dt*/) { return 0; }
-  // statistics(cell): the module's figures of the cell's particles.
+  // statistics(cell): the module's figures of the cell's particles; its own columns (below)
+  // go to totals.module[statistics_offset + k].
   virtual void add_statistics(int /*cell*/, Totals& /*totals*/) {}
+  // Its columns of statistics.csv (after the engine's), each a sum over cells and ranks of
+  // what add_statistics puts there. The engine sets statistics_offset.
+  virtual std::vector<std::string> statistics_columns() const { return {}; }
+  int statistics_offset = 0;
   // time_step(cell): the longest step the module allows particle i (active, of this cell).
   virtual double max_step(const ParticleStore& /*store*/, std::size_t /*i*/) const {
     return std::numeric_limits<double>::infinity();

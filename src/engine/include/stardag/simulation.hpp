@@ -96,6 +96,8 @@ class Simulation {
   // Particle updates (active particles summed over steps, all ranks).
   long long updates() const { return updates_; }
   long long steps() const { return steps_; }
+  // The modules' statistics.csv columns, in order (StepReport::totals.module holds them).
+  const std::vector<std::string>& statistics_columns() const { return statistics_columns_; }
   // Distributed runs: the largest rank's measured cost over the mean at the last rebuild (1 on
   // one rank), how many rebuilds chose new domains, and the copies of other ranks' particles
   // held here.
@@ -213,6 +215,7 @@ class Simulation {
   std::array<std::vector<std::size_t>, kNumSpecies> gone_;
   std::vector<std::unique_ptr<Module>> modules_;
   std::vector<Module*> module_of_table_;
+  std::vector<std::string> statistics_columns_;
   GravitySolver* gravity_ = nullptr;
   HydroSolver* hydro_ = nullptr;
   IntegerFrame frame_;

@@ -25,7 +25,10 @@ class ExampleSpawningModule final : public Module {
   std::string_view name() const override { return "example_spawning"; }
   bool spawns() const override { return true; }
 
-  void on_rebuild(const RebuildInfo&) override {}
+  void on_rebuild(const RebuildInfo& rebuild) override;
+  // Its statistics column: the births recorded this step (one per star that will appear).
+  std::vector<std::string> statistics_columns() const override { return {"example_births"}; }
+  void add_statistics(int cell, Totals& totals) override;
   tasks::TaskGraph::Body make_body(tasks::TaskKind kind, std::string_view kind_name,
                                    int cell) override;
 
@@ -36,7 +39,9 @@ class ExampleSpawningModule final : public Module {
   ModuleContext context_;
   double probability_;
   double mass_fraction_;
-  Field spawned_mass_;  // its own column (ExampleSpawnedMass)
+  Field spawned_mass_;
+  std::vector<double> recorded_;  // per top-level cell: births recorded this step  // its own
+                                  // column (ExampleSpawnedMass)
 };
 
 // Its entry in the registry (kinds, when on, how it is made; listed only when on).
