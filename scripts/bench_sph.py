@@ -56,7 +56,7 @@ def run_one(args, n):
     steps, wall, updates = int(run.group(1)), float(run.group(2)), float(run.group(3))
     pairs = float(sph.group(2)) + float(sph.group(3))
     cores = args.threads * args.ranks
-    tasks = re.search(r"sph tasks \(core seconds\): density ([\d.e+-]+), ghost ([\d.e+-]+), "
+    tasks = re.search(r"hydro tasks \(core seconds\): density ([\d.e+-]+), ghost ([\d.e+-]+), "
                       r"force ([\d.e+-]+), limiter ([\d.e+-]+)", text)
     task_seconds = dict(zip(("density", "ghost", "force", "limiter"),
                             (float(tasks.group(k)) for k in range(1, 5))))

@@ -288,9 +288,9 @@ void print_run_summary(const Simulation& simulation, int threads, double seconds
                                 local.iterations_in_ghost};
   unsigned long long all[4];
   MPI_Reduce(mine, all, 4, MPI_UNSIGNED_LONG_LONG, MPI_SUM, 0, MPI_COMM_WORLD);
-  std::array<double, 4> task_seconds{};
-  MPI_Reduce(simulation.sph_task_seconds().data(), task_seconds.data(), 4, MPI_DOUBLE, MPI_SUM, 0,
-             MPI_COMM_WORLD);
+  std::vector<double> kind_seconds(simulation.kind_seconds().size());
+  MPI_Reduce(simulation.kind_seconds().data(), kind_seconds.data(),
+             static_cast<int>(kind_seconds.size()), MPI_DOUBLE, MPI_SUM, 0, MPI_COMM_WORLD);
   unsigned long long copies = simulation.copies(), all_copies = 0;
   MPI_Reduce(&copies, &all_copies, 1, MPI_UNSIGNED_LONG_LONG, MPI_SUM, 0, MPI_COMM_WORLD);
   double rebuild = simulation.rebuild_seconds(), slowest_rebuild = 0.0;
@@ -306,10 +306,18 @@ void print_run_summary(const Simulation& simulation, int threads, double seconds
         "({:.4g} pairs per second per core); {} of the loops in ghosts\n",
         all[0], static_cast<double>(all[1]), static_cast<double>(all[2]),
         static_cast<double>(all[1] + all[2]) / seconds / cores, all[3]);
-  if (simulation.hydro() != nullptr)
-    fmt::print(
-        "sph tasks (core seconds): density {:.4g}, ghost {:.4g}, force {:.4g}, limiter {:.4g}\n",
-        task_seconds[0], task_seconds[1], task_seconds[2], task_seconds[3]);
+  // Per module that is on, the core seconds of its kinds per cell, in step order.
+  const tasks::KindTable& kinds = simulation.kinds();
+  for (std::size_t m = 0; m < kinds.modules().size(); ++m) {
+    if (!simulation.module_on(m)) continue;
+    std::string line;
+    for (const tasks::TaskKindInfo& info : kinds.all()) {
+      if (info.module != static_cast<int>(m) || info.per != tasks::Per::cell) continue;
+      line += fmt::format("{}{} {:.4g}", line.empty() ? "" : ", ", info.name,
+                          kind_seconds[static_cast<std::size_t>(info.kind)]);
+    }
+    if (!line.empty()) fmt::print("{} tasks (core seconds): {}\n", kinds.modules()[m], line);
+  }
   fmt::print(
       "domains: {} ranks, {} rebuilds ({:.3g} s), {} decompositions, imbalance {:.3g} at the last "
       "rebuild, {} halo copies\n",

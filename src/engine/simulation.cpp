@@ -24,8 +24,6 @@ namespace stardag {
 
 Simulation::Simulation(const Config& config, Snapshot initial, int threads)
     : kinds_(run_kinds(listed_modules(config))),
-      sph_kinds_{kinds_.find("density"), kinds_.find("ghost"), kinds_.find("force"),
-                 kinds_.find("limiter")},
       state_(std::move(initial)),
       timeline_(config.real("time.begin"), config.real("time.end")),
       integrator_(timeline_),
@@ -93,6 +91,7 @@ Simulation::Simulation(const Config& config, Snapshot initial, int threads)
   if (timeline_.bin_for(max_step_) < 0)
     config.fail_value("time.max_step", "is shorter than one tick of the timeline");
   cell_seconds_.resize(kinds_.size());
+  kind_seconds_.assign(kinds_.size(), 0.0);
   cell_counts_.resize(kinds_.size());
   for (ParticleStore& store : state_.particles.stores) {
     // No step yet: every particle is active at the start, with a step of length zero.
@@ -210,8 +209,7 @@ StepReport Simulation::step_to(Tick tick, bool trace) {
     local.particles += t.particles;
     for (std::size_t k = 0; k < statistics_columns_.size(); ++k) local.module[k] += t.module[k];
     active += static_cast<long long>(cell_active_[c]);
-    for (int k = 0; k < 4; ++k)
-      sph_task_seconds_[k] += cell_seconds_[static_cast<std::size_t>(sph_kinds_[k])][c];
+    for (std::size_t k = 0; k < cell_seconds_.size(); ++k) kind_seconds_[k] += cell_seconds_[k][c];
     if (!balance_work_)
       for (const auto& seconds : cell_seconds_) cell_cost_[c] += seconds[c];
     else

@@ -92,7 +92,11 @@ class Simulation {
   // SPH neighbour work summed over all steps so far (this rank).
   const HydroCellWork& hydro_work() const { return hydro_work_; }
   // Core seconds spent in the SPH tasks, by kind (density, ghost, force, limiter; this rank).
-  const std::array<double, 4>& sph_task_seconds() const { return sph_task_seconds_; }
+  // Core seconds spent in each kind's tasks of cells, so far (this rank; by kind).
+  const std::vector<double>& kind_seconds() const { return kind_seconds_; }
+  const tasks::KindTable& kinds() const { return kinds_; }
+  // Whether the kinds table's module m (KindTable::modules()) is on in this run.
+  bool module_on(std::size_t m) const { return module_of_table_[m] != nullptr; }
   // Particle updates (active particles summed over steps, all ranks).
   long long updates() const { return updates_; }
   long long steps() const { return steps_; }
@@ -179,8 +183,7 @@ class Simulation {
   // The cell's work this step at nominal unit costs (domain.balance: work).
   double nominal_work(std::size_t cell);
 
-  const tasks::KindTable& kinds_;               // the step's kinds (every module's)
-  std::array<tasks::TaskKind, 4> sph_kinds_{};  // density, ghost, force, limiter
+  const tasks::KindTable& kinds_;  // the step's kinds (every module's)
   Snapshot state_;
   Timeline timeline_;
   Integrator integrator_;  // the leapfrog's clock and arithmetic (at now_)
@@ -244,7 +247,7 @@ class Simulation {
   HydroCellWork hydro_work_;
   double potential_row_ = 0.0;      // the potential energy of the last statistics row
   double gravity_power_row_ = 0.0;  // and sum m a_grav . v there
-  std::array<double, 4> sph_task_seconds_{};
+  std::vector<double> kind_seconds_;
   // Per kind and cell, the task's seconds and the count it returned this step (each slot
   // written by one task).
   std::vector<std::vector<double>> cell_seconds_;
