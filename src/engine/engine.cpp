@@ -26,6 +26,7 @@
 #include "stardag/io/statistics.hpp"
 #include "stardag/modules/registry.hpp"
 #include "stardag/output_directory.hpp"
+#include "stardag/particle_exchange.hpp"
 #include "stardag/physics/kinematics.hpp"
 #include "stardag/simulation.hpp"
 #include "stardag/stop_signals.hpp"
@@ -335,22 +336,11 @@ void check_ids_unique_over_ranks(const Snapshot& snapshot, const std::string& so
   const auto owner = [ranks](std::uint64_t id) {  // mix64 spreads runs of consecutive IDs
     return static_cast<int>(mix64(id) % static_cast<std::uint64_t>(ranks));
   };
-  std::vector<int> send_counts(ranks, 0), send_offsets(ranks, 0);
+  std::vector<std::vector<std::uint64_t>> outgoing(static_cast<std::size_t>(ranks));
   for (const ParticleStore& store : snapshot.particles.stores)
-    for (std::uint64_t id : store.ids()) ++send_counts[owner(id)];
-  for (int r = 1; r < ranks; ++r) send_offsets[r] = send_offsets[r - 1] + send_counts[r - 1];
-  std::vector<std::uint64_t> outgoing(snapshot.particles.total());
-  std::vector<int> next = send_offsets;
-  for (const ParticleStore& store : snapshot.particles.stores)
-    for (std::uint64_t id : store.ids()) outgoing[next[owner(id)]++] = id;
-  std::vector<int> receive_counts(ranks), receive_offsets(ranks, 0);
-  MPI_Alltoall(send_counts.data(), 1, MPI_INT, receive_counts.data(), 1, MPI_INT, MPI_COMM_WORLD);
-  for (int r = 1; r < ranks; ++r)
-    receive_offsets[r] = receive_offsets[r - 1] + receive_counts[r - 1];
-  std::vector<std::uint64_t> incoming(receive_offsets[ranks - 1] + receive_counts[ranks - 1]);
-  MPI_Alltoallv(outgoing.data(), send_counts.data(), send_offsets.data(), MPI_UINT64_T,
-                incoming.data(), receive_counts.data(), receive_offsets.data(), MPI_UINT64_T,
-                MPI_COMM_WORLD);
+    for (std::uint64_t id : store.ids())
+      outgoing[static_cast<std::size_t>(owner(id))].push_back(id);
+  std::vector<std::uint64_t> incoming = exchange_values(outgoing, MPI_COMM_WORLD);
   std::sort(incoming.begin(), incoming.end());
   std::uint64_t duplicate = std::numeric_limits<std::uint64_t>::max(), smallest = 0;
   const auto repeated = std::adjacent_find(incoming.begin(), incoming.end());

@@ -8,32 +8,22 @@
 namespace stardag {
 namespace {
 
+// One column's values of the particles sent, `components` per particle: the counts per rank
+// are the particles' times the components.
 template <typename T>
 void exchange_column(const std::vector<T>& send, std::vector<T>& receive, int components,
                      const std::vector<int>& send_counts, const std::vector<int>& receive_counts,
-                     MPI_Datatype type, MPI_Comm comm) {
-  const std::size_t ranks = send_counts.size();
-  std::vector<int> sc(ranks), rc(ranks), sd(ranks, 0), rd(ranks, 0);
-  // MPI counts and displacements are ints: say so rather than overflow.
-  long long send_total = 0, receive_total = 0;
-  for (std::size_t r = 0; r < ranks; ++r) {
-    send_total += static_cast<long long>(send_counts[r]) * components;
-    receive_total += static_cast<long long>(receive_counts[r]) * components;
+                     MPI_Comm comm) {
+  std::vector<int> counts(send_counts.size()), receiving(send_counts.size());
+  for (std::size_t r = 0; r < counts.size(); ++r) {
+    const long long n = static_cast<long long>(send_counts[r]) * components;
+    const long long m = static_cast<long long>(receive_counts[r]) * components;
+    if (std::max(n, m) > std::numeric_limits<int>::max())
+      fail("particle exchange: {} values in one message exceed MPI's int counts", std::max(n, m));
+    counts[r] = static_cast<int>(n);
+    receiving[r] = static_cast<int>(m);
   }
-  if (std::max(send_total, receive_total) > std::numeric_limits<int>::max())
-    fail("particle exchange: {} values in one message exceed MPI's int counts",
-         std::max(send_total, receive_total));
-  for (std::size_t r = 0; r < ranks; ++r) {
-    sc[r] = send_counts[r] * components;
-    rc[r] = receive_counts[r] * components;
-    if (r > 0) {
-      sd[r] = sd[r - 1] + sc[r - 1];
-      rd[r] = rd[r - 1] + rc[r - 1];
-    }
-  }
-  receive.resize(static_cast<std::size_t>(rd[ranks - 1] + rc[ranks - 1]));
-  MPI_Alltoallv(send.data(), sc.data(), sd.data(), type, receive.data(), rc.data(), rd.data(), type,
-                comm);
+  receive = exchange_grouped(send, counts, receiving, comm);
 }
 
 }  // namespace
@@ -52,13 +42,13 @@ ParticleStore exchange_particles(const ParticleStore& store,
     if (info.type == ValueType::id) {
       std::vector<std::uint64_t> out(indices.size()), in;
       for (std::size_t j = 0; j < indices.size(); ++j) out[j] = store.ids()[indices[j]];
-      exchange_column(out, in, 1, send_counts, receive_counts, MPI_UINT64_T, comm);
+      exchange_column(out, in, 1, send_counts, receive_counts, comm);
       std::copy(in.begin(), in.end(), incoming.ids().begin());
     } else if (info.type == ValueType::integer) {
       const auto column = store.integer(info.field);
       std::vector<std::int64_t> out(indices.size()), in;
       for (std::size_t j = 0; j < indices.size(); ++j) out[j] = column[indices[j]];
-      exchange_column(out, in, 1, send_counts, receive_counts, MPI_INT64_T, comm);
+      exchange_column(out, in, 1, send_counts, receive_counts, comm);
       std::copy(in.begin(), in.end(), incoming.integer(info.field).begin());
     } else {
       const auto column = store.real(info.field);
@@ -66,7 +56,7 @@ ParticleStore exchange_particles(const ParticleStore& store,
       std::vector<double> out(indices.size() * static_cast<std::size_t>(c)), in;
       for (std::size_t j = 0; j < indices.size(); ++j)
         for (int q = 0; q < c; ++q) out[c * j + q] = column[c * indices[j] + q];
-      exchange_column(out, in, c, send_counts, receive_counts, MPI_DOUBLE, comm);
+      exchange_column(out, in, c, send_counts, receive_counts, comm);
       std::copy(in.begin(), in.end(), incoming.real(info.field).begin());
     }
   }

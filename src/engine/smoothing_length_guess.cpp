@@ -9,6 +9,7 @@
 #include "simulation_detail.hpp"
 #include "stardag/error.hpp"
 #include "stardag/halo.hpp"
+#include "stardag/particle_exchange.hpp"
 #include "stardag/physics/gravity/timestep.hpp"
 #include "stardag/physics/hydro/eos.hpp"
 #include "stardag/physics/kinematics.hpp"
@@ -86,25 +87,7 @@ bool Simulation::guess_in_order_leaves(
     outgoing[static_cast<std::size_t>(l % ranks_)].push_back(
         {keys_[static_cast<int>(Species::gas)][i], ids[i], mass[i], l});
   }
-  std::vector<int> send_bytes(static_cast<std::size_t>(ranks_)), receive_bytes(send_bytes.size());
-  std::vector<int> send_offsets(send_bytes.size(), 0), receive_offsets(send_bytes.size(), 0);
-  std::vector<Entry> send;
-  for (int r = 0; r < ranks_; ++r) {
-    send_offsets[static_cast<std::size_t>(r)] = static_cast<int>(send.size() * sizeof(Entry));
-    send.insert(send.end(), outgoing[static_cast<std::size_t>(r)].begin(),
-                outgoing[static_cast<std::size_t>(r)].end());
-    send_bytes[static_cast<std::size_t>(r)] =
-        static_cast<int>(outgoing[static_cast<std::size_t>(r)].size() * sizeof(Entry));
-  }
-  MPI_Alltoall(send_bytes.data(), 1, MPI_INT, receive_bytes.data(), 1, MPI_INT, MPI_COMM_WORLD);
-  std::size_t received = 0;
-  for (int r = 0; r < ranks_; ++r) {
-    receive_offsets[static_cast<std::size_t>(r)] = static_cast<int>(received);
-    received += static_cast<std::size_t>(receive_bytes[static_cast<std::size_t>(r)]);
-  }
-  std::vector<Entry> entries(received / sizeof(Entry));
-  MPI_Alltoallv(send.data(), send_bytes.data(), send_offsets.data(), MPI_BYTE, entries.data(),
-                receive_bytes.data(), receive_offsets.data(), MPI_BYTE, MPI_COMM_WORLD);
+  std::vector<Entry> entries = exchange_values(outgoing, MPI_COMM_WORLD);
   std::sort(entries.begin(), entries.end(), [](const Entry& a, const Entry& b) {
     return a.leaf != b.leaf ? a.leaf < b.leaf : a.key != b.key ? a.key < b.key : a.id < b.id;
   });
