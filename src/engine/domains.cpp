@@ -6,14 +6,8 @@
 #include <limits>
 #include <numeric>
 
-#include "simulation_detail.hpp"
-#include "stardag/error.hpp"
 #include "stardag/halo.hpp"
-#include "stardag/physics/gravity/timestep.hpp"
-#include "stardag/physics/hydro/eos.hpp"
-#include "stardag/physics/kinematics.hpp"
 #include "stardag/simulation.hpp"
-#include "stardag/tasks/step_graph.hpp"
 
 namespace stardag {
 

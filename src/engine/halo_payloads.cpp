@@ -1,18 +1,11 @@
 // The halo messages: what each exchange phase carries of a particle, packed into and
 // unpacked from one buffer per peer and phase, and the message nodes that send them.
-#include <mpi.h>
-
 #include <algorithm>
 #include <bit>
 
-#include "simulation_detail.hpp"
 #include "stardag/error.hpp"
 #include "stardag/halo.hpp"
-#include "stardag/physics/gravity/timestep.hpp"
-#include "stardag/physics/hydro/eos.hpp"
-#include "stardag/physics/kinematics.hpp"
 #include "stardag/simulation.hpp"
-#include "stardag/tasks/step_graph.hpp"
 
 namespace stardag {
 

@@ -1,17 +1,10 @@
 // The live snapshot view: this rank's particles as at the current time, a column at a time.
-#include <mpi.h>
-
 #include <algorithm>
 #include <numeric>
 
 #include "simulation_detail.hpp"
 #include "stardag/error.hpp"
-#include "stardag/halo.hpp"
-#include "stardag/physics/gravity/timestep.hpp"
-#include "stardag/physics/hydro/eos.hpp"
-#include "stardag/physics/kinematics.hpp"
 #include "stardag/simulation.hpp"
-#include "stardag/tasks/step_graph.hpp"
 
 namespace stardag {
 
@@ -105,13 +98,13 @@ std::span<const double> LiveSnapshot::real(Species s, Field f, std::vector<doubl
   const auto from = store.real(f);
   for (std::size_t j = 0; j < own.size(); ++j)
     for (std::size_t k = 0; k < c; ++k) scratch[c * j + k] = from[c * own[j] + k];
-  const bool sph = simulation_.hydro_ && s == Species::gas;
-  if (f == Field::acceleration && sph) {  // the total: gravity plus SPH
-    const auto hydro = store.real(Field::hydro_acceleration);
-    for (std::size_t j = 0; j < own.size(); ++j)
-      for (int k = 0; k < 3; ++k) scratch[3 * j + k] += hydro[3 * own[j] + k];
+  const Integrator& integrator = simulation_.integrator_;
+  if (f == Field::acceleration) {  // the total: gravity's plus what the modules add (SPH's)
+    for (std::size_t j = 0; j < own.size(); ++j) {
+      const std::array<double, 3> a = integrator.acceleration(store, own[j]);
+      for (int k = 0; k < 3; ++k) scratch[3 * j + k] = a[k];
+    }
   } else if (f == Field::velocities) {
-    const Integrator& integrator = simulation_.integrator_;
     for (std::size_t j = 0; j < own.size(); ++j) {
       const std::size_t i = own[j];
       if (integrator.active(store, i)) continue;

@@ -6,11 +6,7 @@
 #include <limits>
 
 #include "simulation_detail.hpp"
-#include "stardag/error.hpp"
 #include "stardag/halo.hpp"
-#include "stardag/physics/gravity/timestep.hpp"
-#include "stardag/physics/hydro/eos.hpp"
-#include "stardag/physics/kinematics.hpp"
 #include "stardag/simulation.hpp"
 #include "stardag/tasks/step_graph.hpp"
 
@@ -94,12 +90,7 @@ void Simulation::rebuild(bool rekey) {
       }
     for (std::size_t i = cell.begin[0]; i < cell.end[0]; ++i) cell_of_gas_[i] = c;
     if (!local_cell_[c]) continue;
-    Tick next = kTimelineTicks;
-    for_each_in_cell(cell, state_.particles, [&](ParticleStore& store, std::size_t i) {
-      next = std::min(next, store.integer(Field::step_begin)[i] +
-                                step_length(store.integer(Field::time_bin)[i]));
-    });
-    cell_next_tick_[c] = next;
+    cell_next_tick_[c] = next_step_end(cell, state_.particles);
     if (hydro_) {
       const auto h = state_.particles[Species::gas].real(Field::smoothing_length);
       const int g = static_cast<int>(Species::gas);

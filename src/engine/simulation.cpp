@@ -9,16 +9,10 @@
 #include <cmath>
 #include <limits>
 
-#include "simulation_detail.hpp"
 #include "stardag/error.hpp"
-#include "stardag/halo.hpp"
 #include "stardag/modules/gravity_module.hpp"
 #include "stardag/modules/hydro_module.hpp"
 #include "stardag/modules/registry.hpp"
-#include "stardag/physics/gravity/timestep.hpp"
-#include "stardag/physics/hydro/eos.hpp"
-#include "stardag/physics/kinematics.hpp"
-#include "stardag/tasks/step_graph.hpp"
 
 namespace stardag {
 
@@ -73,7 +67,7 @@ Simulation::Simulation(const Config& config, Snapshot initial, int threads)
     module_of_table_.push_back(modules_.back().get());
     if (auto* g = dynamic_cast<GravityModule*>(modules_.back().get())) gravity_ = &g->solver();
     if (auto* h = dynamic_cast<HydroModule*>(modules_.back().get())) hydro_ = &h->solver();
-    spawning_ = spawning_ || modules_.back()->spawns();
+    spawning_ = spawning_ || (entry.spawns && entry.spawns(config));
   }
   for (const auto& module : modules_) {
     module->statistics_offset = static_cast<int>(statistics_columns_.size());

@@ -6,15 +6,8 @@
 #include <cmath>
 #include <numbers>
 
-#include "simulation_detail.hpp"
-#include "stardag/error.hpp"
-#include "stardag/halo.hpp"
 #include "stardag/particle_exchange.hpp"
-#include "stardag/physics/gravity/timestep.hpp"
-#include "stardag/physics/hydro/eos.hpp"
-#include "stardag/physics/kinematics.hpp"
 #include "stardag/simulation.hpp"
-#include "stardag/tasks/step_graph.hpp"
 
 namespace stardag {
 

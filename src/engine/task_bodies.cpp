@@ -1,18 +1,12 @@
 // The bodies of the step's tasks: the work of one cell per kind, timed for the domain costs.
-#include <mpi.h>
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
 
 #include "simulation_detail.hpp"
 #include "stardag/error.hpp"
-#include "stardag/halo.hpp"
-#include "stardag/physics/gravity/timestep.hpp"
-#include "stardag/physics/hydro/eos.hpp"
 #include "stardag/physics/kinematics.hpp"
 #include "stardag/simulation.hpp"
-#include "stardag/tasks/step_graph.hpp"
 
 namespace stardag {
 
@@ -167,12 +161,7 @@ std::uint64_t Simulation::kick1_cell(int c) {
     bool changed = false;
     woken_now = module->before_opening_kicks(c, changed) || woken_now;
     if (!changed) continue;
-    Tick next = kTimelineTicks;
-    for_each_in_cell(cell, state_.particles, [&](ParticleStore& store, std::size_t i) {
-      next = std::min(next, store.integer(Field::step_begin)[i] +
-                                step_length(store.integer(Field::time_bin)[i]));
-    });
-    cell_next_tick_[c] = next;
+    cell_next_tick_[c] = next_step_end(cell, state_.particles);
   }
   if (cell_active_[c] == 0 && !woken_now) return 0;
   std::uint64_t n = 0;

@@ -179,8 +179,6 @@ bool KindTable::has(std::string_view name) const {
                      [&](const TaskKindInfo& k) { return k.name == name; });
 }
 
-std::span<const std::string_view> step_points() { return kPoints; }
-
 namespace {
 std::atomic<const KindTable*> installed{nullptr};
 }

@@ -13,6 +13,11 @@
 
 namespace stardag {
 
+// The ticks of a step in time bin `bin`; no step yet (bin -1): none.
+inline Tick step_length(std::int64_t bin) {
+  return bin < 0 ? 0 : Timeline::step_ticks(static_cast<int>(bin));
+}
+
 class Integrator {
  public:
   explicit Integrator(const Timeline& timeline) : timeline_(timeline) {}
@@ -35,13 +40,13 @@ class Integrator {
   double time() const { return timeline_.time(now_); }
   const Timeline& timeline() const { return timeline_; }
 
-  static Tick step_length(std::int64_t bin) {
-    return bin < 0 ? 0 : Timeline::step_ticks(static_cast<int>(bin));
+  // The tick at which particle i's step ends.
+  static Tick step_end(const ParticleStore& store, std::size_t i) {
+    return store.integer(Field::step_begin)[i] + step_length(store.integer(Field::time_bin)[i]);
   }
   // Whether particle i's step ends now.
   bool active(const ParticleStore& store, std::size_t i) const {
-    return store.integer(Field::step_begin)[i] + step_length(store.integer(Field::time_bin)[i]) ==
-           now_;
+    return step_end(store, i) == now_;
   }
   // The middle of its step, where its velocity (after kick1) belongs.
   double step_middle_time(const ParticleStore& store, std::size_t i) const {

@@ -91,10 +91,6 @@ class Module {
   virtual ~Module() = default;
   // Its name in the kinds table (ModuleKinds::module) and in messages.
   virtual std::string_view name() const = 0;
-  // Whether it records births (BirthRecord); then the gas keeps its initial masses
-  // (Field::initial_mass) and spawn counts (Field::spawn_count), else they are freed.
-  virtual bool spawns() const { return false; }
-
   // Outside the graph (collectives allowed).
   virtual void on_rebuild(const RebuildInfo& rebuild) = 0;
   virtual void begin_step(Tick /*now*/) {}

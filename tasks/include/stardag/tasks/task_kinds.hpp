@@ -57,7 +57,7 @@ enum class Per {
 struct KindSpec {
   std::string name{};
   std::string description{};
-  std::string point{};  // where a module's kind attaches (see step_points()); empty: the engine's
+  std::string point{};  // where a module's kind attaches (task_kinds.cpp); empty: the engine's
   Per per = Per::cell;
   bool on_copies = false;       // per cell: also for cells that copy other ranks' cells
   bool message = false;         // per peer: an MPI message (a send or a receive)
@@ -125,9 +125,6 @@ class KindTable {
   std::vector<std::pair<TaskKind, TaskKind>> orderings_;
   EngineKinds engine_;
 };
-
-// The named points of the step where modules attach kinds, in step order.
-std::span<const std::string_view> step_points();
 
 // The process-wide table: the engine's kinds and those of the modules a run lists (gravity's
 // and SPH's in every run, whether it turns them on or not, so those columns of the trace files

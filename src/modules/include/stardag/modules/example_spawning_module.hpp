@@ -23,7 +23,6 @@ class ExampleSpawningModule final : public Module {
  public:
   ExampleSpawningModule(const Config& config, const ModuleContext& context);
   std::string_view name() const override { return "example_spawning"; }
-  bool spawns() const override { return true; }
 
   void on_rebuild(const RebuildInfo& rebuild) override;
   // Its statistics column: the births recorded this step (one per star that will appear).

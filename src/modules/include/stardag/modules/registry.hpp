@@ -34,7 +34,8 @@ struct ModuleEntry {
   // module on, written to snapshots by their output rule.
   std::span<const FieldInfo> (*fields)() = nullptr;
   // Null: the module never spawns particles. Else whether, with this config, it may (then
-  // the ICs' IDs must leave room for the children's: stardag/birth_ids.hpp).
+  // the ICs' IDs must leave room for the children's: stardag/birth_ids.hpp, and the gas gets
+  // its initial masses and spawn counts, Field::initial_mass and Field::spawn_count).
   bool (*spawns)(const Config& config) = nullptr;
 };
 
